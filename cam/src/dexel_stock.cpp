@@ -1,0 +1,1173 @@
+// Fresa — tri-dexel stock: construction, exact per-ray tool sweeps, meshing, deviation.
+// See fresa/cam/dexel_stock.hpp for the model, the frames and the classification rule.
+//
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "fresa/cam/dexel_stock.hpp"
+
+#include "fresa/core/check.hpp"
+#include "fresa/core/error.hpp"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <numbers>
+#include <string>
+#include <unordered_map>
+#include <utility>
+
+namespace fresa::cam {
+
+using core::Vec3;
+using Interval = DexelStock::Interval;
+using IntervalList = DexelStock::IntervalList;
+
+// ---------------------------------------------------------------------------------------
+// IntervalList
+
+IntervalList::IntervalList(const IntervalList& o) { assign(o.data(), o.size_); }
+
+IntervalList::IntervalList(IntervalList&& o) noexcept : size_(o.size_), cap_(o.cap_)
+{
+    if (o.cap_ > kInline) {
+        heap_ = o.heap_;
+        o.cap_ = kInline;
+        o.size_ = 0;
+    } else {
+        std::memcpy(local_, o.local_, sizeof local_);
+    }
+}
+
+IntervalList& IntervalList::operator=(const IntervalList& o)
+{
+    if (this != &o) assign(o.data(), o.size_);
+    return *this;
+}
+
+IntervalList& IntervalList::operator=(IntervalList&& o) noexcept
+{
+    if (this == &o) return *this;
+    if (cap_ > kInline) delete[] heap_;
+    size_ = o.size_;
+    cap_ = o.cap_;
+    if (o.cap_ > kInline) {
+        heap_ = o.heap_;
+        o.cap_ = kInline;
+        o.size_ = 0;
+    } else {
+        std::memcpy(local_, o.local_, sizeof local_);
+    }
+    return *this;
+}
+
+IntervalList::~IntervalList()
+{
+    if (cap_ > kInline) delete[] heap_;
+}
+
+void IntervalList::assign(const Interval* src, std::uint32_t n)
+{
+    if (n > cap_) {
+        // Grow to the next power of two so that repeated splits stay amortised.
+        std::uint32_t cap = kInline * 2;
+        while (cap < n) cap *= 2;
+        auto* mem = new Interval[cap];
+        if (cap_ > kInline) delete[] heap_;
+        heap_ = mem;
+        cap_ = cap;
+    }
+    Interval* dst = cap_ > kInline ? heap_ : local_;
+    if (n) std::memmove(dst, src, n * sizeof(Interval));
+    size_ = n;
+}
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+/// Pieces shorter than this fraction of the resolution are dropped when a cut splits an
+/// interval: float rounding of abutting cuts would otherwise leave slivers of ~1e-6 mm.
+constexpr double kSliverFraction = 1e-3;
+
+bool finite(const gcode::Vec4& v)
+{
+    return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z) && std::isfinite(v.a);
+}
+
+/// Right-handed rotation by `angle` (radians) about +X.
+Vec3 rotateX(const Vec3& p, double angle)
+{
+    const double c = std::cos(angle), s = std::sin(angle);
+    return {p.x(), c * p.y() - s * p.z(), s * p.y() + c * p.z()};
+}
+
+/// Removes [t0, t1] from `list`; returns the removed length (mm).
+double subtract(IntervalList& list, double t0, double t1, double minPiece)
+{
+    const Interval* b = list.begin();
+    const Interval* e = list.end();
+    const Interval* first = b;
+    while (first != e && first->hi <= t0) ++first;
+    if (first == e || first->lo >= t1) return 0.0;
+
+    thread_local std::vector<Interval> scratch;
+    scratch.clear();
+    scratch.insert(scratch.end(), b, first);
+    double removed = 0.0;
+    const Interval* it = first;
+    for (; it != e && it->lo < t1; ++it) {
+        const double lo = it->lo, hi = it->hi;
+        const double cutLo = std::max(lo, t0), cutHi = std::min(hi, t1);
+        double kept = 0.0;
+        if (lo < t0) {
+            const auto top = static_cast<float>(t0);
+            if (top - lo >= minPiece) {
+                scratch.push_back({it->lo, top});
+                kept += top - lo;
+            }
+        }
+        if (hi > t1) {
+            const auto bottom = static_cast<float>(t1);
+            if (hi - bottom >= minPiece) {
+                scratch.push_back({bottom, it->hi});
+                kept += hi - bottom;
+            }
+        }
+        removed += std::max(0.0, (hi - lo) - kept);
+        (void)cutLo;
+        (void)cutHi;
+    }
+    scratch.insert(scratch.end(), it, e);
+    list.assign(scratch.data(), static_cast<std::uint32_t>(scratch.size()));
+    return removed;
+}
+
+/// Length of [t0, t1] inside the material of `list`.
+double overlapLength(const IntervalList& list, double t0, double t1)
+{
+    double len = 0.0;
+    for (const Interval& iv : list) {
+        if (iv.hi <= t0) continue;
+        if (iv.lo >= t1) break;
+        len += std::min<double>(iv.hi, t1) - std::max<double>(iv.lo, t0);
+    }
+    return len;
+}
+
+bool containsPoint(const IntervalList& list, double t)
+{
+    for (const Interval& iv : list) {
+        if (t < iv.lo) return false;
+        if (t <= iv.hi) return true;
+    }
+    return false;
+}
+
+/// Signed distance along the ray from t to the nearest interval end: > 0 inside.
+double signedRayDistance(const IntervalList& list, double t, double clamp)
+{
+    double best = clamp;
+    bool inside = false;
+    for (const Interval& iv : list) {
+        if (t >= iv.lo && t <= iv.hi) inside = true;
+        best = std::min({best, std::abs(t - iv.lo), std::abs(t - iv.hi)});
+        if (iv.lo > t + clamp) break;
+    }
+    return inside ? best : -best;
+}
+
+// ---------------------------------------------------------------------------------------
+// Swept primitives and their exact ray intervals. A ray of grid `d` is o + t e_d with
+// o[d] = 0; t is the stock-frame coordinate along d.
+
+struct Capsule {
+    Vec3 c0 = Vec3::Zero(), c1 = Vec3::Zero();  ///< segment ends (centres of the ball), mm
+    double r = 0.0;
+};
+
+/// Cylinder {q : 0 <= (q - base).axis <= height, |perp(q - base)| <= r} translated by
+/// s * motion for s in [0, 1]. Its sweep is a Minkowski sum of two convex sets, so convex.
+struct SweptCylinder {
+    Vec3 base = Vec3::Zero(), axis = Vec3::UnitZ(), motion = Vec3::Zero();
+    double r = 0.0, height = 0.0;
+};
+
+struct Span {
+    double lo = std::numeric_limits<double>::infinity();
+    double hi = -std::numeric_limits<double>::infinity();
+    bool empty() const { return !(lo <= hi); }
+    void add(double a, double b)
+    {
+        lo = std::min(lo, std::min(a, b));
+        hi = std::max(hi, std::max(a, b));
+    }
+};
+
+void raySphere(const Vec3& o, int d, const Vec3& c, double r, Span& span)
+{
+    const Vec3 oc = o - c;
+    const double b = oc[d];
+    const double disc = b * b - (oc.squaredNorm() - r * r);
+    if (disc < 0) return;
+    const double q = std::sqrt(disc);
+    span.add(-b - q, -b + q);
+}
+
+Span rayCapsule(const Vec3& o, int d, const Capsule& cap)
+{
+    Span span;
+    raySphere(o, d, cap.c0, cap.r, span);
+    raySphere(o, d, cap.c1, cap.r, span);
+    const Vec3 w = cap.c1 - cap.c0;
+    const double ww = w.squaredNorm();
+    if (ww < 1e-18) return span;
+    const Vec3 m = o - cap.c0;
+    const double mw = m.dot(w), wd = w[d];
+    // Perpendicular parts (to w) of m and of the ray direction e_d.
+    const Vec3 mP = m - (mw / ww) * w;
+    Vec3 uP = -(wd / ww) * w;
+    uP[d] += 1.0;
+    const double A = uP.squaredNorm(), B = mP.dot(uP), C = mP.squaredNorm() - cap.r * cap.r;
+    double ta, tb;
+    if (A < 1e-14) {
+        if (C > 0) return span;
+        ta = -std::numeric_limits<double>::infinity();
+        tb = std::numeric_limits<double>::infinity();
+    } else {
+        const double disc = B * B - A * C;
+        if (disc < 0) return span;
+        const double q = std::sqrt(disc);
+        ta = (-B - q) / A;
+        tb = (-B + q) / A;
+    }
+    // Keep the part whose projection on the segment lies in [0, 1]: s(t) = (mw + t wd) / ww.
+    if (std::abs(wd) < 1e-15) {
+        const double s = mw / ww;
+        if (s < 0 || s > 1) return span;
+    } else {
+        double s0 = (-mw) / wd, s1 = (ww - mw) / wd;
+        if (s0 > s1) std::swap(s0, s1);
+        ta = std::max(ta, s0);
+        tb = std::min(tb, s1);
+    }
+    if (ta <= tb) span.add(ta, tb);
+    return span;
+}
+
+/// Half-plane k0 + k1 t + k2 s >= 0 in the (t, s) plane.
+struct HalfPlane {
+    double k0, k1, k2;
+    double eval(double t, double s) const { return k0 + k1 * t + k2 * s; }
+};
+
+struct Pt {
+    double t, s;
+};
+
+/// Clips a convex polygon (at most 12 vertices) by a half-plane, in place.
+void clip(std::vector<Pt>& poly, const HalfPlane& h)
+{
+    thread_local std::vector<Pt> out;
+    out.clear();
+    const std::size_t n = poly.size();
+    for (std::size_t i = 0; i < n; ++i) {
+        const Pt& a = poly[i];
+        const Pt& b = poly[(i + 1) % n];
+        const double ea = h.eval(a.t, a.s), eb = h.eval(b.t, b.s);
+        if (ea >= 0) out.push_back(a);
+        if ((ea >= 0) != (eb >= 0)) {
+            const double lambda = ea / (ea - eb);
+            out.push_back({a.t + lambda * (b.t - a.t), a.s + lambda * (b.s - a.s)});
+        }
+    }
+    poly.swap(out);
+}
+
+/// Ray interval of a swept cylinder, clipped to t in [tLo, tHi]. The inside is the
+/// projection on t of the convex region {(t, s) : s in [0, 1], axial and radial
+/// constraints of o + t e_d - s motion}. Its extremes in t lie at a vertex of the linear
+/// constraints' polygon inside the radial ellipse, where an edge crosses the ellipse, or at
+/// the ellipse's own t-extremes inside the polygon. When the ellipse degenerates (the ray
+/// or the motion parallel to the axis, or both parallel in the axis' normal plane) the
+/// radial constraint is a strip of two more half-planes.
+Span raySweptCylinder(const Vec3& o, int d, const SweptCylinder& c, double tLo, double tHi)
+{
+    Span span;
+    const Vec3& a = c.axis;
+    const Vec3 e = o - c.base;
+    const double ea = e.dot(a), ua = a[d], da = c.motion.dot(a);
+    auto perp = [&](const Vec3& v) { return Vec3(v - v.dot(a) * a); };
+    Vec3 u = Vec3::Zero();
+    u[d] = 1.0;
+    const Vec3 E = perp(e), F = perp(u), G = perp(c.motion);
+    const double r2 = c.r * c.r;
+
+    thread_local std::vector<Pt> poly;
+    poly.assign({{tLo, 0.0}, {tHi, 0.0}, {tHi, 1.0}, {tLo, 1.0}});
+    std::array<HalfPlane, 8> planes;
+    int nPlanes = 0;
+    planes[nPlanes++] = {0.0, 0.0, 1.0};
+    planes[nPlanes++] = {1.0, 0.0, -1.0};
+    planes[nPlanes++] = {-tLo, 1.0, 0.0};
+    planes[nPlanes++] = {tHi, -1.0, 0.0};
+    planes[nPlanes++] = {ea, ua, -da};
+    planes[nPlanes++] = {c.height - ea, -ua, da};
+    clip(poly, planes[4]);
+    clip(poly, planes[5]);
+    if (poly.empty()) return span;
+
+    const double ff = F.squaredNorm(), fg = F.dot(G), gg = G.squaredNorm();
+    const double det = ff * gg - fg * fg;
+    constexpr double tiny = 1e-18;
+    if (ff < tiny || gg < tiny || det <= 1e-10 * ff * gg) {
+        // Degenerate radial constraint: |E + (phi t - gamma s) n|^2 <= r^2 along one n.
+        Vec3 n;
+        if (ff >= gg && ff >= tiny) n = F / std::sqrt(ff);
+        else if (gg >= tiny) n = G / std::sqrt(gg);
+        else {
+            if (E.squaredNorm() > r2) return span;
+            n = Vec3::Zero();
+        }
+        if (n.squaredNorm() > 0) {
+            const double phi = F.dot(n), gamma = G.dot(n), eN = E.dot(n);
+            const double ePerp2 = E.squaredNorm() - eN * eN;
+            if (ePerp2 > r2) return span;
+            const double w = std::sqrt(r2 - ePerp2);
+            clip(poly, {eN + w, phi, -gamma});
+            clip(poly, {w - eN, -phi, gamma});
+        }
+        for (const Pt& p : poly) span.add(p.t, p.t);
+        return span;
+    }
+
+    auto inPolygon = [&](double t, double s) {
+        for (int i = 0; i < nPlanes; ++i) {
+            const HalfPlane& h = planes[i];
+            const double scale = std::abs(h.k0) + std::abs(h.k1 * t) + std::abs(h.k2 * s) + 1.0;
+            if (h.eval(t, s) < -1e-12 * scale) return false;
+        }
+        return true;
+    };
+    const std::size_t n = poly.size();
+    for (std::size_t i = 0; i < n; ++i) {
+        const Pt& p0 = poly[i];
+        const Pt& p1 = poly[(i + 1) % n];
+        const Vec3 v0 = E + p0.t * F - p0.s * G;
+        if (v0.squaredNorm() <= r2) span.add(p0.t, p0.t);
+        const Vec3 v1 = (p1.t - p0.t) * F - (p1.s - p0.s) * G;
+        const double qa = v1.squaredNorm(), qb = v0.dot(v1), qc = v0.squaredNorm() - r2;
+        if (qa < 1e-30) continue;
+        const double disc = qb * qb - qa * qc;
+        if (disc < 0) continue;
+        const double sq = std::sqrt(disc);
+        for (double lambda : {(-qb - sq) / qa, (-qb + sq) / qa})
+            if (lambda >= 0 && lambda <= 1) span.add(p0.t + lambda * (p1.t - p0.t), p0.t + lambda * (p1.t - p0.t));
+    }
+    // The ellipse's t-extremes: dQ/ds = 0 gives s = (G.E + t fg) / gg.
+    const double ge = G.dot(E);
+    const Vec3 E2 = E - (ge / gg) * G, F2 = F - (fg / gg) * G;
+    const double qa = F2.squaredNorm(), qb = E2.dot(F2), qc = E2.squaredNorm() - r2;
+    const double disc = qb * qb - qa * qc;
+    if (qa > 1e-30 && disc >= 0) {
+        const double sq = std::sqrt(disc);
+        for (double t : {(-qb - sq) / qa, (-qb + sq) / qa}) {
+            const double s = (ge + t * fg) / gg;
+            if (inPolygon(t, s)) span.add(t, t);
+        }
+    }
+    return span;
+}
+
+core::BoundingBox capsuleBox(const Capsule& c)
+{
+    core::BoundingBox b;
+    b.extend(c.c0.cwiseMin(c.c1) - Vec3::Constant(c.r));
+    b.extend(c.c0.cwiseMax(c.c1) + Vec3::Constant(c.r));
+    return b;
+}
+
+core::BoundingBox sweptCylinderBox(const SweptCylinder& c)
+{
+    // A disc of radius r with normal a spans r sqrt(1 - a_i^2) along axis i.
+    Vec3 ext;
+    for (int i = 0; i < 3; ++i) ext[i] = c.r * std::sqrt(std::max(0.0, 1.0 - c.axis[i] * c.axis[i]));
+    core::BoundingBox b;
+    for (const Vec3& p : {c.base, Vec3(c.base + c.height * c.axis)}) {
+        for (const Vec3& q : {p, Vec3(p + c.motion)}) {
+            b.extend(q - ext);
+            b.extend(q + ext);
+        }
+    }
+    return b;
+}
+
+void validateSimCutter(const SimCutter& c)
+{
+    const auto fail = [](const std::string& what) { throw core::UsageError("simulation cutter: " + what); };
+    if (!std::isfinite(c.diameter) || c.diameter <= 0) fail("diameter must be > 0 mm");
+    if (!std::isfinite(c.fluteLength) || c.fluteLength <= 0) fail("flute length must be > 0 mm");
+    const double R = c.diameter / 2;
+    if (c.shape == CutterShape::Ball && c.fluteLength < R)
+        fail("a ball cutter's flute length must be at least its radius (" + std::to_string(R) + " mm)");
+    if (c.shape == CutterShape::Bull) {
+        if (!std::isfinite(c.cornerRadius) || c.cornerRadius <= 0 || c.cornerRadius > R)
+            fail("a bull cutter's corner radius must lie in (0, diameter/2] mm");
+        if (c.fluteLength < c.cornerRadius) fail("a bull cutter's flute length must be at least its corner radius");
+    }
+}
+
+/// One chordwise step of a move: the work-coordinate tip and the angle (radians) at both
+/// ends. A tool point given in the tool's own work-frame offset is exact at both ends.
+struct Step {
+    Vec3 w0, w1;
+    double a0, a1;
+    double dTheta() const { return std::abs(a1 - a0); }
+    Vec3 at0(const Vec3& offset) const { return rotateX(w0 + offset, -a0); }
+    Vec3 at1(const Vec3& offset) const { return rotateX(w1 + offset, -a1); }
+    Vec3 axisMid() const { return rotateX(Vec3::UnitZ(), -0.5 * (a0 + a1)); }
+};
+
+/// Splits the move so that the chord of any tool point (at most `reach` mm from the tip,
+/// so at most |tip_yz| + reach from the A axis) stays within tolerance/2 of its helix:
+/// sagitta rho dtheta^2 / 8 <= tolerance / 2. Long linear steps are split too (at
+/// `maxStep` mm) so that bounding boxes stay tight.
+std::vector<Step> splitMove(const gcode::Vec4& from, const gcode::Vec4& to, double reach, double tolerance,
+                            double maxStep)
+{
+    const double dA = (to.a - from.a) * kPi / 180.0;
+    const double rho = std::max(std::hypot(from.y, from.z), std::hypot(to.y, to.z)) + reach;
+    const double dTheta = std::sqrt(4 * tolerance / rho);
+    const double len = std::sqrt((to.x - from.x) * (to.x - from.x) + (to.y - from.y) * (to.y - from.y) +
+                                 (to.z - from.z) * (to.z - from.z));
+    const double nA = std::ceil(std::abs(dA) / dTheta), nL = std::ceil(len / maxStep);
+    const double nD = std::max({1.0, nA, nL});
+    if (nD > 1e8) throw core::UsageError("simulation: a move needs more than 1e8 steps at this chord tolerance");
+    const auto n = static_cast<std::size_t>(nD);
+    auto work = [&](double s) {
+        return Vec3(from.x + s * (to.x - from.x), from.y + s * (to.y - from.y), from.z + s * (to.z - from.z));
+    };
+    auto angle = [&](double s) { return (from.a + s * (to.a - from.a)) * kPi / 180.0; };
+    std::vector<Step> steps(n);
+    for (std::size_t k = 0; k < n; ++k) {
+        const double s0 = static_cast<double>(k) / static_cast<double>(n);
+        const double s1 = static_cast<double>(k + 1) / static_cast<double>(n);
+        steps[k] = {work(s0), work(s1), angle(s0), angle(s1)};
+    }
+    return steps;
+}
+
+struct Primitive {
+    bool capsule = true;
+    Capsule cap;
+    SweptCylinder cyl;
+};
+
+/// Tool cylinder of radius r over heights [z0, z1] above the tip, swept over one step.
+/// Within a step it translates with the mid-step axis; cut into slices short enough that
+/// a slice (anchored exactly at its mid height at both ends) tilts by at most
+/// tolerance/2 at its ends: (height/2) (dtheta/2) <= tolerance/2.
+void sweptCylinders(const Step& st, double z0, double z1, double r, double tolerance, std::vector<Primitive>& out)
+{
+    if (z1 <= z0 || r <= 0) return;
+    const double dTheta = st.dTheta();
+    const int slices =
+        dTheta > 0 ? std::max(1, static_cast<int>(std::ceil((z1 - z0) * dTheta / (2 * tolerance)))) : 1;
+    const Vec3 a = st.axisMid();
+    const double hs = (z1 - z0) / slices;
+    for (int i = 0; i < slices; ++i) {
+        const double zm = z0 + (i + 0.5) * hs;
+        const Vec3 m0 = st.at0(Vec3(0, 0, zm)), m1 = st.at1(Vec3(0, 0, zm));
+        Primitive p;
+        p.capsule = false;
+        p.cyl = {m0 - 0.5 * hs * a, a, m1 - m0, r, hs};
+        out.push_back(p);
+    }
+}
+
+/// The flute volume of `cutter` swept over one step, as convex primitives. Spheres (ball
+/// end, bull corner) are exact at both ends whatever the tilt.
+void flutePrimitives(const SimCutter& cutter, const Step& st, double tolerance, double scallop,
+                     std::vector<Primitive>& out)
+{
+    const double R = cutter.diameter / 2, L = cutter.fluteLength;
+    auto ball = [&](const Vec3& offset, double r) {
+        Primitive p;
+        p.cap = {st.at0(offset), st.at1(offset), r};
+        out.push_back(p);
+    };
+    switch (cutter.shape) {
+    case CutterShape::Flat: sweptCylinders(st, 0.0, L, R, tolerance, out); break;
+    case CutterShape::Ball:
+        ball(Vec3(0, 0, R), R);
+        sweptCylinders(st, R, L, R, tolerance, out);
+        break;
+    case CutterShape::Bull: {
+        const double rc = std::min(cutter.cornerRadius, R), a0 = R - rc;
+        sweptCylinders(st, 0.0, rc, a0, tolerance, out);
+        sweptCylinders(st, rc, L, R, tolerance, out);
+        if (a0 <= 1e-12) {
+            ball(Vec3(0, 0, rc), rc);
+            break;
+        }
+        // Spheres of radius rc on the corner circle; between two of them, spaced by the
+        // chord 2 a0 sin(pi / N), the torus is missed by at most rc - sqrt(rc^2 - chord^2/4).
+        const double halfChord = std::sqrt(std::max(0.0, scallop * (2 * rc - scallop)));
+        const double ratio = std::min(1.0, halfChord / a0);
+        const int count = std::max(8, static_cast<int>(std::ceil(kPi / std::asin(ratio))));
+        for (int i = 0; i < count; ++i) {
+            const double phi = 2 * kPi * i / count;
+            ball(Vec3(a0 * std::cos(phi), a0 * std::sin(phi), rc), rc);
+        }
+        break;
+    }
+    }
+}
+
+} // namespace
+
+// ---------------------------------------------------------------------------------------
+// DexelStock
+
+/// Internal helpers with access to the grids.
+struct DexelAccess {
+    static int p1(int d) { return (d + 1) % 3; }
+    static int p2(int d) { return (d + 2) % 3; }
+
+    /// Index range [lo, hi] of the rays of grid d's perpendicular axis `ax` whose
+    /// coordinates lie in [a, b]; empty when lo > hi.
+    static std::pair<int, int> range(const DexelStock& s, int ax, double a, double b)
+    {
+        const double fa = std::ceil((a - s.origin_[ax]) / s.h_ - 0.5);
+        const double fb = std::floor((b - s.origin_[ax]) / s.h_ - 0.5);
+        const double lo = std::max(0.0, fa), hi = std::min(static_cast<double>(s.n_[ax] - 1), fb);
+        return {static_cast<int>(lo), static_cast<int>(hi)};
+    }
+
+    static double coord(const DexelStock& s, int ax, int i) { return s.origin_[ax] + (i + 0.5) * s.h_; }
+
+    /// Calls f(d, rayIndex, origin, tLo, tHi) -> double for every ray of every grid in the
+    /// box; rows in parallel when there are many and `parallel`; returns the sum in row order.
+    template <class F>
+    static double forRaysInBox(const DexelStock& s, const core::BoundingBox& box, F&& f, bool parallel = true)
+    {
+        double total = 0.0;
+        for (int d = 0; d < 3; ++d) {
+            const int a1 = p1(d), a2 = p2(d);
+            const auto [i1lo, i1hi] = range(s, a1, box.min[a1], box.max[a1]);
+            const auto [i2lo, i2hi] = range(s, a2, box.min[a2], box.max[a2]);
+            if (i1lo > i1hi || i2lo > i2hi) continue;
+            const double tLo = std::max(box.min[d], s.origin_[d]);
+            const double tHi = std::min(box.max[d], s.origin_[d] + s.n_[d] * s.h_);
+            if (tLo > tHi) continue;
+            auto row = [&, d = d, a1 = a1, a2 = a2, i1lo = i1lo, i1hi = i1hi](int i2) {
+                double sum = 0.0;
+                Vec3 o = Vec3::Zero();
+                o[a2] = coord(s, a2, i2);
+                for (int i1 = i1lo; i1 <= i1hi; ++i1) {
+                    o[a1] = coord(s, a1, i1);
+                    sum += f(d, static_cast<std::size_t>(i1) + static_cast<std::size_t>(s.n_[a1]) * i2, o, tLo, tHi);
+                }
+                return sum;
+            };
+            const int rows = i2hi - i2lo + 1;
+            const std::size_t count = static_cast<std::size_t>(rows) * (i1hi - i1lo + 1);
+            if (!parallel || count < 4096 || rows < 2) {
+                for (int i2 = i2lo; i2 <= i2hi; ++i2) total += row(i2);
+            } else {
+                std::vector<double> sums(rows, 0.0);
+                tbb::parallel_for(tbb::blocked_range<int>(i2lo, i2hi + 1), [&](const tbb::blocked_range<int>& r) {
+                    for (int i2 = r.begin(); i2 != r.end(); ++i2) sums[i2 - i2lo] = row(i2);
+                });
+                for (double v : sums) total += v;
+            }
+        }
+        return total;
+    }
+
+    static Span interval(int d, const Vec3& o, const Primitive& p, double tLo, double tHi)
+    {
+        if (p.capsule) {
+            Span sp = rayCapsule(o, d, p.cap);
+            sp.lo = std::max(sp.lo, tLo);
+            sp.hi = std::min(sp.hi, tHi);
+            return sp;
+        }
+        return raySweptCylinder(o, d, p.cyl, tLo, tHi);
+    }
+
+    static double cutPrimitive(DexelStock& s, const Primitive& p)
+    {
+        const core::BoundingBox box = p.capsule ? capsuleBox(p.cap) : sweptCylinderBox(p.cyl);
+        const double minPiece = kSliverFraction * s.h_;
+        return forRaysInBox(s, box, [&](int d, std::size_t ray, const Vec3& o, double tLo, double tHi) {
+            IntervalList& list = s.rays_[d][ray];
+            if (list.size() == 0) return 0.0;
+            const Span sp = interval(d, o, p, tLo, tHi);
+            if (sp.empty()) return 0.0;
+            return subtract(list, sp.lo, sp.hi, minPiece);
+        });
+    }
+
+    static double nodeCoord(const DexelStock& s, int ax, long i, int m) { return s.origin_[ax] + (m * i + 0.5) * s.h_; }
+};
+
+void DexelStock::init(const core::BoundingBox& box, double resolution)
+{
+    if (!std::isfinite(resolution) || resolution <= 0)
+        throw core::UsageError("dexel stock: resolution must be > 0 mm, got " + std::to_string(resolution));
+    h_ = resolution;
+    origin_ = box.min - Vec3::Constant(resolution);
+    double total = 0;
+    for (int a = 0; a < 3; ++a) {
+        const double cells = std::ceil((box.max[a] - box.min[a]) / resolution) + 2;
+        if (cells > 2e6) throw core::UsageError("dexel stock: resolution too fine for the stock size");
+        n_[a] = static_cast<int>(cells);
+    }
+    for (int d = 0; d < 3; ++d) {
+        const double count = static_cast<double>(n_[DexelAccess::p1(d)]) * n_[DexelAccess::p2(d)];
+        if (count > 2147483647.0) throw core::UsageError("dexel stock: more than 2^31 rays in one grid");
+        total += count;
+    }
+    (void)total;
+    for (int d = 0; d < 3; ++d)
+        rays_[d].assign(static_cast<std::size_t>(n_[DexelAccess::p1(d)]) * n_[DexelAccess::p2(d)], IntervalList{});
+}
+
+DexelStock DexelStock::cylinder(double diameter, double length, double resolution)
+{
+    if (!std::isfinite(diameter) || diameter <= 0 || !std::isfinite(length) || length <= 0)
+        throw core::UsageError("dexel stock: cylinder diameter and length must be > 0 mm");
+    if (!(resolution > 0) || resolution > std::min(diameter, length))
+        throw core::UsageError("dexel stock: resolution must lie in (0, min(diameter, length)] mm, got " +
+                               std::to_string(resolution));
+    const double R = diameter / 2;
+    core::BoundingBox box;
+    box.extend(Vec3(0, -R, -R));
+    box.extend(Vec3(length, R, R));
+    DexelStock s;
+    s.init(box, resolution);
+    for (int d = 0; d < 3; ++d) {
+        const int a1 = DexelAccess::p1(d), a2 = DexelAccess::p2(d);
+        for (int i2 = 0; i2 < s.n_[a2]; ++i2)
+            for (int i1 = 0; i1 < s.n_[a1]; ++i1) {
+                Vec3 o = Vec3::Zero();
+                o[a1] = DexelAccess::coord(s, a1, i1);
+                o[a2] = DexelAccess::coord(s, a2, i2);
+                Interval iv{};
+                if (d == 0) {
+                    if (o.y() * o.y() + o.z() * o.z() >= R * R) continue;
+                    iv = {0.0f, static_cast<float>(length)};
+                } else {
+                    if (o.x() < 0 || o.x() > length) continue;
+                    const double other = d == 1 ? o.z() : o.y();
+                    if (std::abs(other) >= R) continue;
+                    const double half = std::sqrt(R * R - other * other);
+                    iv = {static_cast<float>(-half), static_cast<float>(half)};
+                }
+                s.rays_[d][static_cast<std::size_t>(i1) + static_cast<std::size_t>(s.n_[a1]) * i2].assign(&iv, 1);
+            }
+    }
+    return s;
+}
+
+DexelStock DexelStock::fromMesh(const core::Mesh& closedMesh, double resolution)
+{
+    closedMesh.validate("stock mesh");
+    if (closedMesh.empty()) throw core::InputError("stock mesh: no faces");
+    core::CheckParams cp;
+    cp.selfIntersections = false;
+    cp.maxExamples = 1;
+    const core::CheckReport rep = core::checkMesh(closedMesh, cp);
+    if (!rep.closed())
+        throw core::InputError("stock mesh: not closed (" + std::to_string(rep.boundaryEdgeCount) + " boundary, " +
+                               std::to_string(rep.nonManifoldEdgeCount) + " non-manifold edges)");
+    const core::BoundingBox box = closedMesh.bounds();
+    if (!(resolution > 0) || resolution > box.size().maxCoeff())
+        throw core::UsageError("dexel stock: resolution must lie in (0, mesh size] mm, got " + std::to_string(resolution));
+    DexelStock s;
+    s.init(box, resolution);
+    const auto tris = closedMesh.triangles();
+    const auto& V = closedMesh.vertices;
+
+    for (int d = 0; d < 3; ++d) {
+        const int a1 = DexelAccess::p1(d), a2 = DexelAccess::p2(d);
+        std::vector<std::pair<std::size_t, float>> hits;
+        for (const auto& tri : tris) {
+            std::array<core::Index, 3> idx = tri;
+            auto P = [&](core::Index i) { return std::array<double, 2>{V[i][a1], V[i][a2]}; };
+            // Edge function of the directed edge (i -> j) at q, computed with the endpoints
+            // in index order so that both faces sharing an edge get the very same number.
+            auto edgeFn = [&](core::Index i, core::Index j, double q1, double q2) {
+                const bool swap = i > j;
+                const auto A = P(swap ? j : i), B = P(swap ? i : j);
+                const double v = (B[0] - A[0]) * (q2 - A[1]) - (B[1] - A[1]) * (q1 - A[0]);
+                return swap ? -v : v;
+            };
+            const auto A = P(idx[0]), B = P(idx[1]), C = P(idx[2]);
+            double area = (B[0] - A[0]) * (C[1] - A[1]) - (B[1] - A[1]) * (C[0] - A[0]);
+            if (area == 0) continue;
+            if (area < 0) {
+                std::swap(idx[1], idx[2]);
+                area = -area;
+            }
+            // Top-left rule: on an edge exactly, the point belongs to the face whose edge
+            // points "up" (or left when horizontal): exactly one of two opposite edges.
+            auto owns = [&](core::Index i, core::Index j) {
+                const auto Pi = P(i), Pj = P(j);
+                const double dy = Pj[1] - Pi[1], dx = Pj[0] - Pi[0];
+                return dy > 0 || (dy == 0 && dx < 0);
+            };
+            const double lo1 = std::min({A[0], B[0], C[0]}), hi1 = std::max({A[0], B[0], C[0]});
+            const double lo2 = std::min({A[1], B[1], C[1]}), hi2 = std::max({A[1], B[1], C[1]});
+            const auto [i1lo, i1hi] = DexelAccess::range(s, a1, lo1, hi1);
+            const auto [i2lo, i2hi] = DexelAccess::range(s, a2, lo2, hi2);
+            const bool own0 = owns(idx[1], idx[2]), own1 = owns(idx[2], idx[0]), own2 = owns(idx[0], idx[1]);
+            for (int i2 = i2lo; i2 <= i2hi; ++i2) {
+                const double q2 = DexelAccess::coord(s, a2, i2);
+                for (int i1 = i1lo; i1 <= i1hi; ++i1) {
+                    const double q1 = DexelAccess::coord(s, a1, i1);
+                    const double w0 = edgeFn(idx[1], idx[2], q1, q2);
+                    const double w1 = edgeFn(idx[2], idx[0], q1, q2);
+                    const double w2 = edgeFn(idx[0], idx[1], q1, q2);
+                    if (w0 < 0 || w1 < 0 || w2 < 0) continue;
+                    if ((w0 == 0 && !own0) || (w1 == 0 && !own1) || (w2 == 0 && !own2)) continue;
+                    const double sum = w0 + w1 + w2;
+                    const double t = (w0 * V[idx[0]][d] + w1 * V[idx[1]][d] + w2 * V[idx[2]][d]) / sum;
+                    hits.emplace_back(static_cast<std::size_t>(i1) + static_cast<std::size_t>(s.n_[a1]) * i2,
+                                      static_cast<float>(t));
+                }
+            }
+        }
+        std::sort(hits.begin(), hits.end());
+        std::vector<Interval> ivs;
+        for (std::size_t b = 0; b < hits.size();) {
+            std::size_t e = b;
+            while (e < hits.size() && hits[e].first == hits[b].first) ++e;
+            ivs.clear();
+            // Parity: crossings pair up; an odd last one (a grazing hit) is dropped.
+            for (std::size_t k = b; k + 1 < e; k += 2) {
+                const float lo = hits[k].second, hi = hits[k + 1].second;
+                if (hi <= lo) continue;
+                if (!ivs.empty() && lo <= ivs.back().hi) ivs.back().hi = std::max(ivs.back().hi, hi);
+                else ivs.push_back({lo, hi});
+            }
+            s.rays_[d][hits[b].first].assign(ivs.data(), static_cast<std::uint32_t>(ivs.size()));
+            b = e;
+        }
+    }
+    return s;
+}
+
+core::BoundingBox DexelStock::bounds() const
+{
+    core::BoundingBox b;
+    b.extend(origin_);
+    b.extend(origin_ + h_ * Vec3(n_[0], n_[1], n_[2]));
+    return b;
+}
+
+const IntervalList& DexelStock::ray(int axis, int i1, int i2) const
+{
+    return rays_[axis][static_cast<std::size_t>(i1) + static_cast<std::size_t>(n_[DexelAccess::p1(axis)]) * i2];
+}
+
+std::vector<Interval> DexelStock::rayIntervals(int axis, int i1, int i2) const
+{
+    if (axis < 0 || axis > 2 || i1 < 0 || i2 < 0 || i1 >= n_[DexelAccess::p1(axis)] || i2 >= n_[DexelAccess::p2(axis)])
+        throw core::UsageError("dexel stock: ray index out of range");
+    const IntervalList& l = ray(axis, i1, i2);
+    return {l.begin(), l.end()};
+}
+
+double DexelStock::cut(const SimCutter& cutter, const gcode::Vec4& from, const gcode::Vec4& to, double chordTolerance)
+{
+    validateSimCutter(cutter);
+    if (!(chordTolerance > 0) || !std::isfinite(chordTolerance))
+        throw core::UsageError("simulation: chord tolerance must be > 0 mm");
+    if (!finite(from) || !finite(to)) throw core::UsageError("simulation: move end is not finite");
+    const double R = cutter.diameter / 2;
+    const double reach = cutter.fluteLength + R;
+    const auto steps = splitMove(from, to, reach, chordTolerance, std::max(2 * cutter.diameter, 8 * h_));
+    const double scallop = std::min(chordTolerance, h_ / 4);
+    std::vector<Primitive> prims;
+    double removedLength = 0.0;
+    for (const Step& st : steps) {
+        prims.clear();
+        flutePrimitives(cutter, st, chordTolerance, scallop, prims);
+        for (const Primitive& p : prims) removedLength += DexelAccess::cutPrimitive(*this, p);
+    }
+    return removedLength * h_ * h_ / 3.0;
+}
+
+double DexelStock::collisionVolume(const SimCutter& cutter, double shankLength, const gcode::Vec4& from,
+                                   const gcode::Vec4& to) const
+{
+    validateSimCutter(cutter);
+    if (!std::isfinite(cutter.shankDiameter) || cutter.shankDiameter <= 0)
+        throw core::UsageError("simulation cutter: shank diameter must be > 0 mm");
+    if (!std::isfinite(shankLength) || shankLength <= 0)
+        throw core::UsageError("simulation: shank length must be > 0 mm");
+    if (!finite(from) || !finite(to)) throw core::UsageError("simulation: move end is not finite");
+    const double Rs = cutter.shankDiameter / 2;
+    const auto steps = splitMove(from, to, cutter.fluteLength + shankLength + Rs, h_,
+                                 std::max(2 * cutter.shankDiameter, 8 * h_));
+    // Union of the steps' ray intervals, per grid, then measured against the material.
+    std::array<std::vector<std::pair<std::size_t, Span>>, 3> hits;
+    std::vector<Primitive> prims;
+    for (const Step& st : steps) {
+        prims.clear();
+        sweptCylinders(st, cutter.fluteLength, cutter.fluteLength + shankLength, Rs, h_, prims);
+        for (const Primitive& p : prims) {
+        const core::BoundingBox box = sweptCylinderBox(p.cyl);
+            DexelAccess::forRaysInBox(*this, box, [&](int d, std::size_t ray, const Vec3& o, double tLo, double tHi) {
+            if (rays_[d][ray].size() == 0) return 0.0;
+            const Span sp = DexelAccess::interval(d, o, p, tLo, tHi);
+            if (!sp.empty()) hits[d].emplace_back(ray, sp);
+            return 0.0;
+        }, /*parallel=*/false);
+        }
+    }
+    double length = 0.0;
+    for (int d = 0; d < 3; ++d) {
+        auto& v = hits[d];
+        std::sort(v.begin(), v.end(), [](const auto& x, const auto& y) {
+            return x.first != y.first ? x.first < y.first : x.second.lo < y.second.lo;
+        });
+        for (std::size_t b = 0; b < v.size();) {
+            std::size_t e = b;
+            Span cur = v[b].second;
+            for (e = b + 1; e < v.size() && v[e].first == v[b].first; ++e) {
+                if (v[e].second.lo <= cur.hi) cur.hi = std::max(cur.hi, v[e].second.hi);
+                else {
+                    length += overlapLength(rays_[d][v[b].first], cur.lo, cur.hi);
+                    cur = v[e].second;
+                }
+            }
+            length += overlapLength(rays_[d][v[b].first], cur.lo, cur.hi);
+            b = e;
+        }
+    }
+    return length * h_ * h_ / 3.0;
+}
+
+bool DexelStock::isMaterial(const Vec3& p) const
+{
+    int votes = 0;
+    for (int d = 0; d < 3; ++d) {
+        const int a1 = DexelAccess::p1(d), a2 = DexelAccess::p2(d);
+        const double f1 = std::floor((p[a1] - origin_[a1]) / h_), f2 = std::floor((p[a2] - origin_[a2]) / h_);
+        if (f1 < 0 || f2 < 0 || f1 >= n_[a1] || f2 >= n_[a2]) continue;
+        if (containsPoint(ray(d, static_cast<int>(f1), static_cast<int>(f2)), p[d])) ++votes;
+    }
+    return votes >= 2;
+}
+
+double DexelStock::axisField(int d, const Vec3& p, double clamp) const
+{
+    const int a1 = DexelAccess::p1(d), a2 = DexelAccess::p2(d);
+    const double u1 = (p[a1] - origin_[a1]) / h_ - 0.5, u2 = (p[a2] - origin_[a2]) / h_ - 0.5;
+    const double f1 = std::floor(u1), f2 = std::floor(u2);
+    const double w1 = u1 - f1, w2 = u2 - f2;
+    double value = 0.0;
+    for (int k = 0; k < 4; ++k) {
+        const double j1 = f1 + (k & 1), j2 = f2 + (k >> 1);
+        const double w = ((k & 1) ? w1 : 1 - w1) * ((k >> 1) ? w2 : 1 - w2);
+        double v = -clamp;
+        if (j1 >= 0 && j2 >= 0 && j1 < n_[a1] && j2 < n_[a2])
+            v = signedRayDistance(ray(d, static_cast<int>(j1), static_cast<int>(j2)), p[d], clamp);
+        value += w * v;
+    }
+    return value;
+}
+
+double DexelStock::volume() const
+{
+    double length = 0.0;
+    for (int d = 0; d < 3; ++d)
+        for (const IntervalList& l : rays_[d])
+            for (const Interval& iv : l) length += static_cast<double>(iv.hi) - iv.lo;
+    return length * h_ * h_ / 3.0;
+}
+
+std::size_t DexelStock::memoryBytes() const
+{
+    std::size_t bytes = sizeof(*this);
+    for (int d = 0; d < 3; ++d) {
+        bytes += rays_[d].capacity() * sizeof(IntervalList);
+        for (const IntervalList& l : rays_[d]) bytes += l.heapBytes();
+    }
+    return bytes;
+}
+
+std::size_t DexelStock::intervalCount() const
+{
+    std::size_t n = 0;
+    for (int d = 0; d < 3; ++d)
+        for (const IntervalList& l : rays_[d]) n += l.size();
+    return n;
+}
+
+// ---------------------------------------------------------------------------------------
+// Meshing: marching tetrahedra over nodes on the X rays.
+
+core::Mesh DexelStock::mesh(double cellSize, core::Progress& progress) const
+{
+    if (!std::isfinite(cellSize) || cellSize < h_ * (1 - 1e-9))
+        throw core::UsageError("dexel stock mesh: cell size must be >= the resolution (" + std::to_string(h_) + " mm)");
+    const int m = std::max(1, static_cast<int>(std::lround(cellSize / h_)));
+    const double c = m * h_;
+    // Nodes I in [0, N) sit on rays m I; nodes -1 and N are outside (virtual).
+    std::array<long, 3> N;
+    for (int a = 0; a < 3; ++a) N[a] = (n_[a] - 1) / m + 1;
+    auto inRange = [&](long I, long J, long K) { return I >= 0 && J >= 0 && K >= 0 && I < N[0] && J < N[1] && K < N[2]; };
+    auto xRay = [&](long J, long K) -> const IntervalList* {
+        if (J < 0 || K < 0 || J >= N[1] || K >= N[2]) return nullptr;
+        return &ray(0, static_cast<int>(m * J), static_cast<int>(m * K));
+    };
+    auto pos = [&](long I, long J, long K) {
+        return Vec3(DexelAccess::nodeCoord(*this, 0, I, m), DexelAccess::nodeCoord(*this, 1, J, m),
+                    DexelAccess::nodeCoord(*this, 2, K, m));
+    };
+    auto state = [&](long I, long J, long K) {
+        if (!inRange(I, J, K)) return false;
+        return containsPoint(*xRay(J, K), DexelAccess::nodeCoord(*this, 0, I, m));
+    };
+    // The ray through node (I, J, K) along axis d.
+    auto nodeRay = [&](int d, long I, long J, long K) -> const IntervalList& {
+        const long idx[3] = {I, J, K};
+        return ray(d, static_cast<int>(m * idx[DexelAccess::p1(d)]), static_cast<int>(m * idx[DexelAccess::p2(d)]));
+    };
+    // Distance estimate: for a plane at distance D with normal n the dexels meet it at
+    // D / |n_i|, and sum_i (n_i / D)^2 = 1 / D^2. Rays that disagree with the node's state
+    // say the surface is right there.
+    auto field = [&](long I, long J, long K) {
+        if (!inRange(I, J, K)) return -c;
+        const bool in = state(I, J, K);
+        const Vec3 p = pos(I, J, K);
+        double inv = 0.0;
+        for (int d = 0; d < 3; ++d) {
+            const double sd = signedRayDistance(nodeRay(d, I, J, K), p[d], c);
+            const double dist = (sd > 0) == in ? std::max(std::abs(sd), 1e-3 * c) : 1e-3 * c;
+            inv += 1.0 / (dist * dist);
+        }
+        const double D = 1.0 / std::sqrt(inv);
+        return in ? D : -D;
+    };
+
+    core::Mesh out;
+    std::unordered_map<std::uint64_t, core::Index> edgeVertex;
+    const std::uint64_t strideI = static_cast<std::uint64_t>(N[0] + 2);
+    const std::uint64_t strideJ = strideI * static_cast<std::uint64_t>(N[1] + 2);
+    auto nodeId = [&](long I, long J, long K) {
+        return static_cast<std::uint64_t>(I + 1) + strideI * static_cast<std::uint64_t>(J + 1) +
+               strideJ * static_cast<std::uint64_t>(K + 1);
+    };
+    struct Node {
+        long I, J, K;
+        bool in;
+        double f;
+    };
+    // Vertex on the edge between corner nodes lo (bits subset) and hi of one cube.
+    auto edgePoint = [&](const Node& a, const Node& b, int loCorner, int delta, const Node& lo) {
+        const std::uint64_t key = nodeId(lo.I, lo.J, lo.K) * 8 + static_cast<std::uint64_t>(delta);
+        (void)loCorner;
+        const auto found = edgeVertex.find(key);
+        if (found != edgeVertex.end()) return found->second;
+        const Vec3 pa = pos(a.I, a.J, a.K), pb = pos(b.I, b.J, b.K);
+        double lambda = std::clamp(a.f / (a.f - b.f), 0.0, 1.0);
+        // Axis-aligned edges lie on a dexel: use its exact end when it has one there.
+        if (delta == 1 || delta == 2 || delta == 4) {
+            const int d = delta == 1 ? 0 : delta == 2 ? 1 : 2;
+            const Node& base = inRange(a.I, a.J, a.K) ? a : b;
+            if (inRange(base.I, base.J, base.K)) {
+                const IntervalList& r = nodeRay(d, base.I, base.J, base.K);
+                const double ta = pa[d], tb = pb[d];
+                const double guess = ta + lambda * (tb - ta);
+                double best = std::numeric_limits<double>::infinity();
+                for (const Interval& iv : r)
+                    for (double t : {static_cast<double>(iv.lo), static_cast<double>(iv.hi)})
+                        if ((t - ta) * (t - tb) <= 0 && std::abs(t - guess) < std::abs(best - guess)) best = t;
+                if (std::isfinite(best)) lambda = (best - ta) / (tb - ta);
+            }
+        }
+        const core::Index v = out.addVertex(pa + lambda * (pb - pa));
+        edgeVertex.emplace(key, v);
+        return v;
+    };
+
+    // Kuhn split: 6 tetrahedra (0, e_a, e_a + e_b, 7) over the axis permutations.
+    static constexpr int kTets[6][4] = {{0, 1, 3, 7}, {0, 1, 5, 7}, {0, 2, 3, 7},
+                                        {0, 2, 6, 7}, {0, 4, 5, 7}, {0, 4, 6, 7}};
+    auto processCube = [&](long I, long J, long K) {
+        Node nodes[8];
+        bool anyIn = false, anyOut = false;
+        for (int cnr = 0; cnr < 8; ++cnr) {
+            Node& nd = nodes[cnr];
+            nd.I = I + (cnr & 1);
+            nd.J = J + ((cnr >> 1) & 1);
+            nd.K = K + ((cnr >> 2) & 1);
+            nd.in = state(nd.I, nd.J, nd.K);
+            (nd.in ? anyIn : anyOut) = true;
+        }
+        if (!anyIn || !anyOut) return;
+        for (Node& nd : nodes) nd.f = field(nd.I, nd.J, nd.K);
+        auto vtx = [&](int ca, int cb) {  // corners ca, cb of the cube, ca subset of cb or vice versa
+            const int lo = (ca & cb) == ca ? ca : cb, hi = lo == ca ? cb : ca;
+            const Node& a = nodes[ca];
+            const Node& b = nodes[cb];
+            return edgePoint(a.in ? a : b, a.in ? b : a, lo, hi ^ lo, nodes[lo]);
+        };
+        auto cornerPos = [&](int cnr) { return pos(nodes[cnr].I, nodes[cnr].J, nodes[cnr].K); };
+        for (const auto& tet : kTets) {
+            int ins[4], outs[4], ni = 0, no = 0;
+            for (int v : tet) (nodes[v].in ? ins[ni++] : outs[no++]) = v;
+            if (ni == 0 || no == 0) continue;
+            if (ni == 1 || no == 1) {
+                const int apex = ni == 1 ? ins[0] : outs[0];
+                const int* others = ni == 1 ? outs : ins;
+                core::Index t[3] = {vtx(apex, others[0]), vtx(apex, others[1]), vtx(apex, others[2])};
+                // Orientation from the node positions (sign independent of where on the
+                // edges the vertices lie): normal away from the inside.
+                const Vec3 p = cornerPos(apex);
+                const double det = (cornerPos(others[0]) - p)
+                                       .dot((cornerPos(others[1]) - p).cross(cornerPos(others[2]) - p));
+                const bool awayFromApex = det > 0;
+                if (awayFromApex != (ni == 1)) std::swap(t[1], t[2]);
+                out.addTriangle(t[0], t[1], t[2]);
+            } else {
+                const int i0 = ins[0], i1 = ins[1], o0 = outs[0], o1 = outs[1];
+                core::Index q[4] = {vtx(i0, o0), vtx(i0, o1), vtx(i1, o1), vtx(i1, o0)};
+                const Vec3 m0 = 0.5 * (cornerPos(i0) + cornerPos(o0)), m1 = 0.5 * (cornerPos(i0) + cornerPos(o1));
+                const Vec3 m2 = 0.5 * (cornerPos(i1) + cornerPos(o1)), m3 = 0.5 * (cornerPos(i1) + cornerPos(o0));
+                const Vec3 normal = (m2 - m0).cross(m3 - m1);
+                const Vec3 dir = cornerPos(o0) + cornerPos(o1) - cornerPos(i0) - cornerPos(i1);
+                if (normal.dot(dir) < 0) std::swap(q[1], q[3]);
+                out.addTriangle(q[0], q[1], q[2]);
+                out.addTriangle(q[0], q[2], q[3]);
+            }
+        }
+    };
+
+    // Candidate cubes per column of 4 X lines: those where a line changes state, and the
+    // runs where the lines disagree.
+    std::vector<long> events, cubes;
+    std::vector<std::pair<long, long>> runs[4];
+    for (long K = -1; K < N[2]; ++K) {
+        progress.report(static_cast<double>(K + 1) / static_cast<double>(N[2] + 1), "meshing");
+        for (long J = -1; J < N[1]; ++J) {
+            events.clear();
+            bool anyMaterial = false;
+            for (int l = 0; l < 4; ++l) {
+                runs[l].clear();
+                const IntervalList* r = xRay(J + (l & 1), K + (l >> 1));
+                if (!r) continue;
+                for (const Interval& iv : *r) {
+                    // First and last node inside [lo, hi], by the very test state() uses.
+                    long a = static_cast<long>(std::ceil((iv.lo - origin_[0]) / c - 0.5 / m));
+                    long b = static_cast<long>(std::floor((iv.hi - origin_[0]) / c - 0.5 / m));
+                    auto x = [&](long I) { return DexelAccess::nodeCoord(*this, 0, I, m); };
+                    while (x(a - 1) >= iv.lo) --a;
+                    while (x(a) < iv.lo) ++a;
+                    while (x(b + 1) <= iv.hi) ++b;
+                    while (x(b) > iv.hi) --b;
+                    const long aa = std::max(a, 0L), bb = std::min(b, N[0] - 1);
+                    if (aa > bb) continue;
+                    runs[l].emplace_back(aa, bb);
+                    events.push_back(aa);
+                    events.push_back(bb + 1);
+                    anyMaterial = true;
+                }
+            }
+            if (!anyMaterial) continue;
+            std::sort(events.begin(), events.end());
+            events.erase(std::unique(events.begin(), events.end()), events.end());
+            auto lineState = [&](int l, long I) {
+                for (const auto& [a, b] : runs[l])
+                    if (I >= a && I <= b) return true;
+                return false;
+            };
+            cubes.clear();
+            for (std::size_t e = 0; e < events.size(); ++e) {
+                cubes.push_back(events[e] - 1);
+                if (e + 1 < events.size()) {
+                    const long s0 = events[e], s1 = events[e + 1];
+                    bool in = false, out2 = false;
+                    for (int l = 0; l < 4; ++l) (lineState(l, s0) ? in : out2) = true;
+                    if (in && out2)
+                        for (long I = s0; I + 1 < s1; ++I) cubes.push_back(I);
+                }
+            }
+            std::sort(cubes.begin(), cubes.end());
+            cubes.erase(std::unique(cubes.begin(), cubes.end()), cubes.end());
+            for (long I : cubes)
+                if (I >= -1 && I < N[0]) processCube(I, J, K);
+        }
+    }
+    progress.report(1.0, "meshing");
+    out.units = core::Unit::Millimetre;
+    return out;
+}
+
+// ---------------------------------------------------------------------------------------
+// Deviation
+
+std::vector<double> signedDeviation(const DexelStock& stock, const core::Mesh& model, double maxDistance,
+                                    core::Progress& progress)
+{
+    if (!std::isfinite(maxDistance) || maxDistance <= 0)
+        throw core::UsageError("deviation: maximum distance must be > 0 mm");
+    model.validate("model");
+    std::vector<Vec3> normals(model.vertexCount(), Vec3::Zero());
+    for (std::size_t f = 0; f < model.faceCount(); ++f) {
+        const Vec3 n = model.faceVectorArea(f);
+        for (core::Index v : model.face(f)) normals[v] += n;
+    }
+    const double h = stock.resolution();
+    const double clamp = 2 * h, step = h / 2;
+    std::vector<double> result(model.vertexCount(), 0.0);
+    progress.report(0.0, "deviation");
+    const std::size_t n = model.vertexCount();
+    const std::size_t chunk = 4096;
+    for (std::size_t begin = 0; begin < n; begin += chunk * 16) {
+        const std::size_t end = std::min(n, begin + chunk * 16);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(begin, end, 256), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t v = r.begin(); v != r.end(); ++v) {
+                const double len = normals[v].norm();
+                if (!(len > 0)) continue;
+                const Vec3 nrm = normals[v] / len;
+                int d = 0;
+                nrm.cwiseAbs().maxCoeff(&d);
+                const Vec3& p = model.vertices[v];
+                auto f = [&](double lambda) { return stock.axisField(d, p + lambda * nrm, clamp); };
+                const bool inside = f(0.0) >= 0;
+                // Leftover: walk outward until the material ends; gouge: walk inward until it starts.
+                const double dir = inside ? 1.0 : -1.0;
+                double prev = 0.0, found = maxDistance;
+                bool hit = false;
+                for (double lambda = step;; lambda += step) {
+                    const double l = std::min(lambda, maxDistance);
+                    if ((f(dir * l) >= 0) != inside) {
+                        double a = prev, b = l;
+                        for (int it = 0; it < 30; ++it) {
+                            const double mid = 0.5 * (a + b);
+                            ((f(dir * mid) >= 0) == inside ? a : b) = mid;
+                        }
+                        found = 0.5 * (a + b);
+                        hit = true;
+                        break;
+                    }
+                    prev = l;
+                    if (l >= maxDistance) break;
+                }
+                result[v] = dir * (hit ? found : maxDistance);
+            }
+        });
+        progress.report(static_cast<double>(end) / static_cast<double>(n), "deviation");
+    }
+    return result;
+}
+
+} // namespace fresa::cam
