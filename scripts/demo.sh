@@ -14,9 +14,13 @@ mkdir -p "$out"
 xvfb-run -a -s "-screen 0 1600x1000x24" "$fresa" gui --open "$model" --screenshot "$out/figurine.png"
 # The 4-axis plan so far: prefilter, saliency, rotation axis, visibility (seed appendix A).
 "$fresa" plan "$model" -o "$out/plan"
+# The whole job from that plan: every setup's roughing and finishing, one UCCNC program per
+# setup for the Stepcraft 2840, the setup sheet and job.json.
+"$fresa" job "$out/plan" --model "$model" -o "$out/job"
 
 echo
 echo "Outputs:"
 echo "  check report: $out/info.txt"
 echo "  rendering:    $out/figurine.png"
 echo "  plan:         $out/plan/plan.json (segmentation.ply, timings.json beside it)"
+echo "  job:          $out/job/setup-sheet.html, $out/job/job.json, $out/job/NN-<setup>.tap"

@@ -36,6 +36,11 @@ const std::vector<Command>& commands()
          "rotation axis, the per-face visibility and the segmentation into charts (seed appendix A). "
          "Writes DIR/plan.json (deterministic), DIR/timings.json and DIR/segmentation.ply.",
          planParams(), &runPlan},
+        {"job", "make the G-code job (all setups) of a model or a plan", "fresa job MODEL|PLAN_DIR -o DIR [options]",
+         "Plans the model first (with the plan options) or reads a plan folder, then makes every setup's "
+         "roughing and finishing toolpaths and writes DIR/NN-<setup>.<ext> (one program per setup, in "
+         "order: .tap UCCNC, .nc grblHAL/GRBL, .ngc LinuxCNC), DIR/setup-sheet.html and DIR/job.json.",
+         jobParams(), &runJob},
         {"skeleton", "print the joint tree of a rigged character", "fresa skeleton FILE",
          "Loads a rigged character (glTF/GLB through tinygltf; FBX, X, Collada and others through "
          "assimp) and prints its joints as a tree with the number of vertices each influences.",
@@ -56,10 +61,11 @@ const std::vector<Command>& commands()
         {"ports", "list the serial ports (for connecting a machine)", "fresa ports",
          "Lists the serial ports with their transport, USB VID:PID, serial number and description.",
          {}, &runPorts},
-        {"bench", "run a benchmark and print its figures", "fresa bench io|plan|send [options]",
+        {"bench", "run a benchmark and print its figures", "fresa bench io|plan|job|send [options]",
          "io: reading speed (MB/s) of kitten.obj from the shared data and of a generated "
          "1M-triangle binary STL. plan: the planning phases on every shared model beside the "
-         "paper's Table A.1 timings. send: streaming over a simulated 115,200-baud pty to the simulated "
+         "paper's Table A.1 timings. job: drop-cutter points/s on a 148 K-triangle kitten and the whole "
+         "kitten job. send: streaming over a simulated 115,200-baud pty to the simulated "
          "controller: lines/s against the link's capacity, buffer fill, sender CPU.",
          benchParams(), &runBench},
     };

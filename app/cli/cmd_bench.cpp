@@ -101,8 +101,9 @@ int runBench(const std::vector<std::string>& words, const GuiLauncher&)
     applyFlags(benchTable(), p, args);
     const std::string what = args.positional.empty() ? "io" : args.positional.front();
     if (what == "plan") return runBenchPlan(p.data);
+    if (what == "job") return runBenchJob(p.data);
     if (what == "send") return runBenchSend(p.lines, p.baud);
-    if (what != "io") throw core::UsageError("unknown benchmark '" + what + "'; available: io, plan, send");
+    if (what != "io") throw core::UsageError("unknown benchmark '" + what + "'; available: io, plan, job, send");
 
     std::printf("fresa bench io  (%d runs per case, %u hardware threads)\n", p.repeat,
                 std::max(1u, std::thread::hardware_concurrency()));

@@ -1,0 +1,430 @@
+// Fresa — raster finishing of one chart by drop-cutter (see finishing.hpp).
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "fresa/cam/finishing.hpp"
+
+#include "fresa/core/error.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace fresa::cam {
+
+const core::ParamTable<FinishingParams>& finishingParamTable()
+{
+    static const core::ParamTable<FinishingParams> table{
+        {"scallop", &FinishingParams::scallop, "mm", 0.0005, 1.0,
+         "scallop height left between finishing passes; sets the stepover"},
+        {"finish-sample-step", &FinishingParams::sampleStep, "mm", 0.005, 5.0,
+         "distance between drop-cutter samples along a finishing pass"},
+        {"finish-tolerance", &FinishingParams::tolerance, "mm", 0.0, 0.1,
+         "chord tolerance when collinear finishing samples are merged into one move"},
+        {"link-clearance", &FinishingParams::linkClearance, "mm", 0.01, 50.0,
+         "height of finishing links above the local stock"},
+        {"max-link", &FinishingParams::maxLinkDistance, "mm", 0.01, 1000.0,
+         "finishing links longer than this go up to the clearance"},
+        {"raster-angle", &FinishingParams::rasterAngleDeg, "deg", -1.0, 359.999,
+         "finishing raster angle from the setup's X axis; -1 chooses it per chart"}};
+    return table;
+}
+
+long long GridMask::cellOf(double x, double y) const
+{
+    const double fi = std::floor((x - x0) / cell + 0.5);
+    const double fj = std::floor((y - y0) / cell + 0.5);
+    if (!(fi >= 0 && fj >= 0 && fi < nx && fj < ny)) return -1;
+    return static_cast<long long>(fj) * nx + static_cast<long long>(fi);
+}
+
+bool GridMask::at(double x, double y) const
+{
+    const long long c = cellOf(x, y);
+    return c >= 0 && on[static_cast<std::size_t>(c)] != 0;
+}
+
+std::size_t GridMask::count() const
+{
+    return static_cast<std::size_t>(std::count_if(on.begin(), on.end(), [](std::uint8_t v) { return v != 0; }));
+}
+
+double principalRasterAngle(double covXX, double covXY, double covYY)
+{
+    const double trace = covXX + covYY;
+    if (!(trace > 0) || !std::isfinite(trace)) return 0.0;
+    Eigen::Matrix2d c;
+    c << covXX, covXY, covXY, covYY;
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(c);
+    const double l0 = eig.eigenvalues()(0), l1 = eig.eigenvalues()(1);
+    // Nearly isotropic footprint: any angle is as good; X keeps the program simple.
+    if (l1 - l0 < 1e-3 * trace) return 0.0;
+    const Eigen::Vector2d d = eig.eigenvectors().col(1);
+    double deg = std::atan2(d.y(), d.x()) * 180.0 / std::numbers::pi;
+    deg = std::round(deg);
+    deg = std::fmod(deg, 180.0);
+    if (deg < 0) deg += 180.0;
+    if (deg >= 180.0) deg -= 180.0;
+    return deg;
+}
+
+namespace {
+
+double gridAt(const HeightGrid& g, double x, double y);
+
+/// Sliding extremum of width 2w+1 over n values at stride `stride` (van Herk / Gil-Werman).
+template <class Better>
+void slide(double* v, int n, int stride, int w, Better better, std::vector<double>& f, std::vector<double>& b)
+{
+    const int k = 2 * w + 1;
+    f.assign(static_cast<std::size_t>(n), 0.0);
+    b.assign(static_cast<std::size_t>(n), 0.0);
+    for (int i = 0; i < n; ++i) {
+        const double x = v[static_cast<std::ptrdiff_t>(i) * stride];
+        f[i] = (i % k == 0) ? x : better(f[i - 1], x);
+    }
+    for (int i = n - 1; i >= 0; --i) {
+        const double x = v[static_cast<std::ptrdiff_t>(i) * stride];
+        b[i] = (i == n - 1 || (i + 1) % k == 0) ? x : better(b[i + 1], x);
+    }
+    for (int i = 0; i < n; ++i) {
+        const int lo = std::max(0, i - w), hi = std::min(n - 1, i + w);
+        v[static_cast<std::ptrdiff_t>(i) * stride] = better(b[lo], f[hi]);
+    }
+}
+
+template <class Better>
+HeightGrid filter2(const HeightGrid& g, double radius, Better better)
+{
+    HeightGrid out = g;
+    if (g.nx <= 0 || g.ny <= 0) return out;
+    const int w = std::max(0, static_cast<int>(std::ceil(radius / g.cell)));
+    std::vector<double> f, b;
+    for (int j = 0; j < g.ny; ++j) slide(out.z.data() + static_cast<std::size_t>(j) * g.nx, g.nx, 1, w, better, f, b);
+    for (int i = 0; i < g.nx; ++i) slide(out.z.data() + i, g.ny, g.nx, w, better, f, b);
+    return out;
+}
+
+} // namespace
+
+HeightGrid maxFilter(const HeightGrid& g, double radius)
+{
+    return filter2(g, radius, [](double a, double b) { return std::max(a, b); });
+}
+
+HeightGrid minFilter(const HeightGrid& g, double radius)
+{
+    return filter2(g, radius, [](double a, double b) { return std::min(a, b); });
+}
+
+HeightGrid toolClearanceFloor(const HeightGrid& top, const std::vector<std::pair<double, double>>& parts)
+{
+    HeightGrid out = top;
+    std::fill(out.z.begin(), out.z.end(), -std::numeric_limits<double>::infinity());
+    for (const auto& [diameter, height] : parts) {
+        const HeightGrid m = maxFilter(top, diameter / 2);
+        for (std::size_t i = 0; i < out.z.size(); ++i) out.z[i] = std::max(out.z[i], m.z[i] - height);
+    }
+    return out;
+}
+
+double dropTool(const FinishingInput& in, double x, double y)
+{
+    double z = in.target->drop(in.cutter, x, y, in.floorZ);
+    for (const auto& part : in.above) z = std::max(z, in.target->drop(part.cutter, x, y, in.floorZ + part.offset) - part.offset);
+    if (in.minTip.nx > 0) z = std::max(z, gridAt(in.minTip, x, y));
+    return z;
+}
+
+namespace {
+
+/// stockTop dilated by the cutter radius: the highest material any part of the cutter at
+/// a cell centre can meet. -infinity stays where the whole disc is air.
+HeightGrid dilate(const HeightGrid& g, double radius)
+{
+    HeightGrid out = g;
+    if (g.nx <= 0 || g.ny <= 0) return out;
+    const int r = static_cast<int>(std::ceil(radius / g.cell)) + 1;
+    for (int j = 0; j < g.ny; ++j)
+        for (int i = 0; i < g.nx; ++i) {
+            double m = -std::numeric_limits<double>::infinity();
+            for (int dj = -r; dj <= r; ++dj) {
+                const int jj = j + dj;
+                if (jj < 0 || jj >= g.ny) continue;
+                for (int di = -r; di <= r; ++di) {
+                    const int ii = i + di;
+                    if (ii < 0 || ii >= g.nx) continue;
+                    // The disc of `radius` around the centre touches cell (ii, jj) when the
+                    // centres are within radius + half a cell diagonal.
+                    const double dx = di * g.cell, dy = dj * g.cell;
+                    if (std::sqrt(dx * dx + dy * dy) > radius + g.cell * 0.7072) continue;
+                    m = std::max(m, g.z[static_cast<std::size_t>(jj) * g.nx + ii]);
+                }
+            }
+            out.z[static_cast<std::size_t>(j) * g.nx + i] = m;
+        }
+    return out;
+}
+
+double gridAt(const HeightGrid& g, double x, double y)
+{
+    if (g.nx <= 0) return std::numeric_limits<double>::infinity();
+    const double fi = std::floor((x - g.x0) / g.cell + 0.5);
+    const double fj = std::floor((y - g.y0) / g.cell + 0.5);
+    // Outside the grid there is no stock (the grid covers the stock's footprint).
+    if (!(fi >= 0 && fj >= 0 && fi < g.nx && fj < g.ny)) return -std::numeric_limits<double>::infinity();
+    return g.z[static_cast<std::size_t>(fj) * g.nx + static_cast<std::size_t>(fi)];
+}
+
+/// Greedy chord merge: keeps the fewest points such that every dropped sample lies within
+/// `tol` of the chord that replaces it (windows of at most 256 samples).
+std::vector<core::Vec3> simplify(const std::vector<core::Vec3>& pts, double tol)
+{
+    if (pts.size() <= 2 || tol <= 0) return pts;
+    std::vector<core::Vec3> out;
+    out.push_back(pts.front());
+    std::size_t a = 0;
+    while (a + 1 < pts.size()) {
+        std::size_t e = a + 1;
+        while (e + 1 < pts.size() && e + 1 - a <= 256) {
+            const std::size_t cand = e + 1;
+            const core::Vec3 d = pts[cand] - pts[a];
+            const double len2 = d.squaredNorm();
+            bool ok = true;
+            for (std::size_t k = a + 1; k < cand && ok; ++k) {
+                const core::Vec3 w = pts[k] - pts[a];
+                const double t = len2 > 0 ? std::clamp(w.dot(d) / len2, 0.0, 1.0) : 0.0;
+                // Within the tolerance, and never below the sample (that would gouge).
+                const double dxy = d.head<2>().squaredNorm();
+                const double s = dxy > 0 ? std::clamp(w.head<2>().dot(d.head<2>()) / dxy, 0.0, 1.0) : 0.0;
+                ok = (w - t * d).norm() <= tol && pts[a].z() + s * d.z() >= pts[k].z() - 1e-6;
+            }
+            if (!ok) break;
+            e = cand;
+        }
+        out.push_back(pts[e]);
+        a = e;
+    }
+    return out;
+}
+
+/// Appends the points that must be inserted strictly between a and b (see the header).
+void refineSegment(const FinishingInput& in, const core::Vec3& a, const core::Vec3& b, int depth, double minSplit,
+                   std::vector<core::Vec3>& out)
+{
+    if (depth <= 0 || (b - a).head<2>().norm() <= minSplit) return;
+    const core::Vec3 m = (a + b) / 2;
+    const double zm = dropTool(in, m.x(), m.y());
+    if (zm <= m.z() + 1e-4) return;
+    const core::Vec3 mid(m.x(), m.y(), zm);
+    refineSegment(in, a, mid, depth - 1, minSplit, out);
+    out.push_back(mid);
+    refineSegment(in, mid, b, depth - 1, minSplit, out);
+}
+
+struct Pass {
+    int line = 0;
+    std::vector<core::Vec3> points;
+};
+
+} // namespace
+
+FinishingResult runFinishing(const FinishingInput& input, const FinishingParams& params, core::Progress& progress)
+{
+    finishingParamTable().validate(params, "finishing");
+    if (!input.target) throw core::InputError("finishing: no target mesh");
+    validateCutter(input.cutter);
+    for (const auto& part : input.above) {
+        validateCutter(part.cutter);
+        if (!(part.offset >= 0) || !std::isfinite(part.offset))
+            throw core::UsageError("finishing: a tool part's offset above the tip must be a length >= 0");
+    }
+    if (input.region.nx < 0 || input.region.ny < 0 || !(input.region.cell > 0) ||
+        input.region.on.size() != static_cast<std::size_t>(input.region.nx) * input.region.ny)
+        throw core::InputError("finishing: the region mask is malformed");
+    if (input.stockTop.nx > 0 &&
+        input.stockTop.z.size() != static_cast<std::size_t>(input.stockTop.nx) * input.stockTop.ny)
+        throw core::InputError("finishing: the stock-top grid is malformed");
+
+    FinishingResult result;
+    result.stepover = scallopStepover(input.cutter, params.scallop);
+    result.rasterAngleDeg = params.rasterAngleDeg >= 0
+                                ? params.rasterAngleDeg
+                                : principalRasterAngle(input.covXX, input.covXY, input.covYY);
+    const double th = result.rasterAngleDeg * std::numbers::pi / 180.0;
+    const Eigen::Vector2d u(std::cos(th), std::sin(th)), v(-std::sin(th), std::cos(th));
+    const GridMask& mask = input.region;
+    const double R = input.cutter.diameter / 2;
+
+    // Extent of the region along u (samples) and v (lines).
+    double smin = std::numeric_limits<double>::infinity(), smax = -smin, tmin = smin, tmax = -smin;
+    for (int j = 0; j < mask.ny; ++j)
+        for (int i = 0; i < mask.nx; ++i) {
+            if (!mask.on[static_cast<std::size_t>(j) * mask.nx + i]) continue;
+            const Eigen::Vector2d p(mask.x0 + i * mask.cell, mask.y0 + j * mask.cell);
+            smin = std::min(smin, p.dot(u));
+            smax = std::max(smax, p.dot(u));
+            tmin = std::min(tmin, p.dot(v));
+            tmax = std::max(tmax, p.dot(v));
+        }
+    if (!(smin <= smax)) return result;  // empty region: nothing to finish
+    progress.report(0.0, "finishing raster");
+    const double half = mask.cell / 2;
+    smin -= half; smax += half; tmin -= half; tmax += half;
+    const int lines = std::max(1, static_cast<int>(std::ceil((tmax - tmin) / result.stepover - 1e-9)) + 1);
+    const double t0 = (tmin + tmax) / 2 - (lines - 1) * result.stepover / 2;
+    const int samplesPerLine = static_cast<int>(std::ceil((smax - smin) / params.sampleStep)) + 1;
+
+    // All samples inside the region, in line order, dropped in one parallel batch.
+    std::vector<Eigen::Vector2d> xy;
+    std::vector<std::pair<int, int>> where;  // (line, sample)
+    for (int k = 0; k < lines; ++k) {
+        const double t = t0 + k * result.stepover;
+        for (int s = 0; s < samplesPerLine; ++s) {
+            const Eigen::Vector2d p = u * (smin + s * params.sampleStep) + v * t;
+            if (!mask.at(p.x(), p.y())) continue;
+            xy.push_back(p);
+            where.emplace_back(k, s);
+        }
+    }
+    std::vector<double> z(xy.size());
+    core::SubProgress dropProgress(progress, 0.0, 0.9);
+    input.target->drop(input.cutter, xy, input.floorZ, z, &dropProgress);
+    for (const auto& part : input.above) {
+        std::vector<double> zs(xy.size());
+        input.target->drop(part.cutter, xy, input.floorZ + part.offset, zs, nullptr);
+        for (std::size_t n = 0; n < z.size(); ++n) z[n] = std::max(z[n], zs[n] - part.offset);
+    }
+    if (input.minTip.nx > 0)
+        for (std::size_t n = 0; n < z.size(); ++n) z[n] = std::max(z[n], gridAt(input.minTip, xy[n].x(), xy[n].y()));
+    result.samples = xy.size();
+
+    // A sample whose tip fell below the chart's surface has left the chart.
+    if (!mask.low.empty() && mask.low.size() != mask.on.size())
+        throw core::InputError("finishing: the region's height grid is malformed");
+    auto onChart = [&](double x, double y, double zz) {
+        const long long c = mask.cellOf(x, y);
+        if (c < 0 || !mask.on[static_cast<std::size_t>(c)]) return false;
+        return mask.low.empty() || zz >= static_cast<double>(mask.low[static_cast<std::size_t>(c)]) - input.wallDepth;
+    };
+    std::vector<char> keep(xy.size(), 1);
+    for (std::size_t n = 0; n < xy.size(); ++n) keep[n] = onChart(xy[n].x(), xy[n].y(), z[n]);
+    // Runs of consecutive kept samples on a line are passes.
+    std::vector<Pass> passes;
+    for (std::size_t n = 0; n < xy.size(); ++n) {
+        if (!keep[n]) continue;
+        const bool continues = n > 0 && keep[n - 1] && where[n].first == where[n - 1].first &&
+                               where[n].second == where[n - 1].second + 1;
+        if (!continues) passes.push_back({where[n].first, {}});
+        passes.back().points.emplace_back(xy[n].x(), xy[n].y(), z[n]);
+    }
+    // Split segments whose straight line would cut a convex edge between two samples.
+    const double minSplit = params.sampleStep / 256;
+    tbb::parallel_for(std::size_t(0), passes.size(), [&](std::size_t pi) {
+        std::vector<core::Vec3>& pts = passes[pi].points;
+        std::vector<core::Vec3> out;
+        out.reserve(pts.size());
+        for (std::size_t i = 0; i < pts.size(); ++i) {
+            if (i > 0) refineSegment(input, pts[i - 1], pts[i], 8, minSplit, out);
+            out.push_back(pts[i]);
+        }
+        pts.swap(out);
+    });
+    // Zig-zag: odd lines run backwards (their passes in reverse order, each reversed).
+    std::vector<Pass> ordered;
+    ordered.reserve(passes.size());
+    for (std::size_t a = 0; a < passes.size();) {
+        std::size_t b = a;
+        while (b < passes.size() && passes[b].line == passes[a].line) ++b;
+        if (passes[a].line % 2 == 0) {
+            for (std::size_t k = a; k < b; ++k) ordered.push_back(std::move(passes[k]));
+        } else {
+            for (std::size_t k = b; k-- > a;) {
+                std::reverse(passes[k].points.begin(), passes[k].points.end());
+                ordered.push_back(std::move(passes[k]));
+            }
+        }
+        a = b;
+    }
+    progress.report(0.92, "finishing links");
+
+    const HeightGrid top = dilate(input.stockTop, R);
+    auto localSafe = [&](double x, double y) {
+        const double s = gridAt(top, x, y);
+        if (s == std::numeric_limits<double>::infinity()) return input.clearanceZ;
+        return std::min(input.clearanceZ, std::max(s, input.floorZ) + params.linkClearance);
+    };
+    auto safeAlong = [&](const core::Vec3& a, const core::Vec3& b) {
+        const double len = (b - a).head<2>().norm();
+        const double step = input.stockTop.nx > 0 ? input.stockTop.cell / 2 : 1.0;
+        const int n = std::max(1, static_cast<int>(std::ceil(len / step)));
+        double m = std::max(a.z(), b.z());
+        for (int i = 0; i <= n; ++i) {
+            const core::Vec3 p = a + (b - a) * (double(i) / n);
+            m = std::max(m, localSafe(p.x(), p.y()));
+        }
+        return std::min(m, input.clearanceZ);
+    };
+
+    Toolpath& path = result.path;
+    bool first = true;
+    core::Vec3 cur = core::Vec3::Zero();
+    int prevLine = -1;
+    for (const Pass& pass : ordered) {
+        std::vector<core::Vec3> pts = simplify(pass.points, params.tolerance);
+        const core::Vec3& q = pts.front();
+        if (first) {
+            path.add(MoveKind::Rapid, {q.x(), q.y(), input.clearanceZ});
+            path.add(MoveKind::Rapid, {q.x(), q.y(), std::max(q.z(), localSafe(q.x(), q.y()))});
+            path.add(MoveKind::Ramp, q);
+            first = false;
+        } else {
+            const double dist = (q - cur).head<2>().norm();
+            // Step to the next pass along the target (a cut: it can gouge nothing) when the
+            // step stays on the chart; else a link.
+            std::vector<core::Vec3> step;
+            if (pass.line == prevLine + 1 && dist <= 2 * result.stepover + 2 * params.sampleStep) {
+                const int n = std::max(1, static_cast<int>(std::ceil(dist / params.sampleStep)));
+                step.push_back(cur);
+                for (int i = 1; i <= n && !step.empty(); ++i) {
+                    const core::Vec3 p = cur + (q - cur) * (double(i) / n);
+                    const core::Vec3 next = i == n ? q : core::Vec3(p.x(), p.y(), dropTool(input, p.x(), p.y()));
+                    if (!onChart(next.x(), next.y(), next.z())) step.clear();
+                    else {
+                        refineSegment(input, step.back(), next, 8, minSplit, step);
+                        step.push_back(next);
+                    }
+                }
+            }
+            if (!step.empty()) {
+                for (std::size_t i = 1; i < step.size(); ++i) path.add(MoveKind::Cut, step[i]);
+            } else if (dist <= params.maxLinkDistance) {
+                const double zl = safeAlong(cur, q);
+                path.add(MoveKind::Link, {cur.x(), cur.y(), zl});
+                path.add(MoveKind::Link, {q.x(), q.y(), zl});
+                path.add(MoveKind::Ramp, q);
+            } else {
+                path.add(MoveKind::Link, {cur.x(), cur.y(), std::max(cur.z(), localSafe(cur.x(), cur.y()))});
+                path.add(MoveKind::Rapid, {cur.x(), cur.y(), input.clearanceZ});
+                path.add(MoveKind::Rapid, {q.x(), q.y(), input.clearanceZ});
+                path.add(MoveKind::Rapid, {q.x(), q.y(), std::max(q.z(), localSafe(q.x(), q.y()))});
+                path.add(MoveKind::Ramp, q);
+            }
+        }
+        for (std::size_t i = 1; i < pts.size(); ++i) path.add(MoveKind::Cut, pts[i]);
+        cur = pts.back();
+        prevLine = pass.line;
+        ++result.passes;
+        progress.check();
+    }
+    if (!first) {
+        path.add(MoveKind::Link, {cur.x(), cur.y(), std::max(cur.z(), localSafe(cur.x(), cur.y()))});
+        path.add(MoveKind::Rapid, {cur.x(), cur.y(), input.clearanceZ});
+    }
+    result.cutLength = path.length(MoveKind::Cut);
+    progress.report(1.0, "finishing raster");
+    return result;
+}
+
+} // namespace fresa::cam

@@ -1,0 +1,343 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// The whole job (cam/job.hpp) on a synthetic part with known answers: a box on the Z axis
+// with one chart per face. The programs are read back through the interpreter and checked
+// move by move: travel, A only at the clearance, no rapid through the stock, feeds within
+// the machine's limits, no cutter position inside the part.
+#include "fresa/cam/job.hpp"
+#include "fresa/cam/visibility.hpp"
+#include "fresa/core/error.hpp"
+#include "fresa/gcode/interpreter.hpp"
+#include "fresa/gcode/parser.hpp"
+
+#include "test_shapes.hpp"
+#include "test_support.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace fresa::cam {
+namespace {
+
+using core::Vec3;
+
+constexpr double kHalfX = 6, kHalfY = 5, kHalfZ = 10;  // the box, model frame, mm
+
+// A box with six charts: +Z top, -Z bottom, the four sides (travel = -normal).
+JobPlan boxPlan()
+{
+    JobPlan p;
+    p.model = test::boxMesh(Vec3(-kHalfX, -kHalfY, -kHalfZ), Vec3(kHalfX, kHalfY, kHalfZ));
+    p.axis = Vec3::UnitZ();
+    p.stock = {26.0, 30.0};
+    p.source = "box";
+    p.sourceSha256 = "0";
+    const Vec3 normals[] = {Vec3::UnitZ(), -Vec3::UnitZ(), Vec3::UnitX(), -Vec3::UnitX(), Vec3::UnitY(), -Vec3::UnitY()};
+    for (int c = 0; c < 6; ++c) {
+        JobPlan::ChartInfo info;
+        info.id = c;
+        info.kind = c == 0 ? JobPlan::ChartInfo::Kind::Top : c == 1 ? JobPlan::ChartInfo::Kind::Bottom : JobPlan::ChartInfo::Kind::Side;
+        info.travel = -normals[c];
+        p.charts.push_back(info);
+    }
+    for (std::size_t f = 0; f < p.model.faceCount(); ++f) {
+        const Vec3 n = p.model.faceVectorArea(f).normalized();
+        int best = 0;
+        for (int c = 1; c < 6; ++c)
+            if (n.dot(normals[c]) > n.dot(normals[best])) best = c;
+        p.faceChart.push_back(best);
+        p.charts[static_cast<std::size_t>(best)].area += p.model.faceVectorArea(f).norm();
+    }
+    return p;
+}
+
+JobParams fastParams()
+{
+    JobParams j;
+    j.gridCell = 0.5;
+    j.restResolution = 0.5;
+    j.finishing.scallop = 0.05;
+    j.finishing.sampleStep = 0.2;
+    return j;
+}
+
+struct Fixture {
+    machine::MachineProfile machine;
+    machine::ToolLibrary tools;
+    Fixture()
+    {
+        const auto res = test::sourceDir() / "resources";
+        machine = machine::loadProfile(res / "machines" / "stepcraft-2840-4th-axis.json");
+        tools = machine::loadToolLibrary(res / "tools" / "tools.json");
+    }
+};
+
+const Job& boxJob()
+{
+    static const Job job = [] {
+        Fixture f;
+        core::NullProgress np;
+        return runJob(boxPlan(), fastParams(), f.machine, f.tools, np);
+    }();
+    return job;
+}
+
+/// Signed distance to the box (model frame): < 0 inside.
+double boxDistance(const Vec3& p)
+{
+    const Vec3 q = p.cwiseAbs() - Vec3(kHalfX, kHalfY, kHalfZ);
+    return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
+}
+
+/// Work coordinates of setup `s` -> model frame of boxPlan (axis Z, centre 0).
+Vec3 toModel(const Setup& s, const Vec3& work, double stockLength)
+{
+    const Vec3 ps = s.frame.inverse(work);
+    const Vec3 a = Vec3::UnitZ(), u = referencePerpendicular(a);
+    Eigen::Matrix3d R;
+    R.row(0) = a.transpose();
+    R.row(1) = u.transpose();
+    R.row(2) = a.cross(u).transpose();
+    return R.transpose() * (ps - Vec3(stockLength / 2, 0, 0));
+}
+
+std::vector<gcode::Move> readBack(const gcode::Program& program, gcode::Dialect dialect = gcode::Dialect::LinuxCnc)
+{
+    const std::string text = gcode::post(program, dialect, {});
+    const auto parsed = gcode::parse(text, "job");
+    EXPECT_TRUE(parsed.errors.empty());
+    auto result = gcode::interpret(parsed, {});
+    EXPECT_TRUE(result.errors.empty());
+    return result.moves;
+}
+
+TEST(Job, BoxHasFourSidesAndTwoEnds)
+{
+    const Job& job = boxJob();
+    ASSERT_EQ(job.setups.size(), 6u);
+    std::vector<double> angles;
+    for (std::size_t i = 0; i < 4; ++i) {
+        EXPECT_EQ(job.setups[i].kind, Setup::Kind::Side);
+        angles.push_back(job.setups[i].aDeg);
+        ASSERT_EQ(job.setups[i].charts.size(), 1u);
+        // The chart's elevation (its face normal) must point to +Z of the work frame.
+        const int c = job.setups[i].charts[0];
+        const Vec3 n = -boxPlan().charts[static_cast<std::size_t>(c)].travel;
+        const Vec3 a = Vec3::UnitZ(), u = referencePerpendicular(a);
+        Eigen::Matrix3d R;
+        R.row(0) = a.transpose();
+        R.row(1) = u.transpose();
+        R.row(2) = a.cross(u).transpose();
+        const Vec3 w = job.setups[i].frame.rotation * (R * n);
+        EXPECT_NEAR(w.z(), 1.0, 1e-9) << job.setups[i].name;
+    }
+    std::sort(angles.begin(), angles.end());
+    for (std::size_t i = 1; i < angles.size(); ++i) EXPECT_NEAR(angles[i] - angles[i - 1], 90.0, 1e-6);
+    EXPECT_EQ(job.setups[4].kind, Setup::Kind::EndFirst);
+    EXPECT_EQ(job.setups[4].name, "end-bottom");  // bottomFirst by default
+    EXPECT_EQ(job.setups[5].name, "end-top");
+    for (const auto& s : job.setups) {
+        ASSERT_EQ(s.operations.size(), 2u) << s.name;
+        EXPECT_FALSE(s.operations[0].path.empty()) << s.name << " has no roughing";
+        EXPECT_FALSE(s.operations[1].path.empty()) << s.name << " has no finishing";
+        EXPECT_GT(s.estimatedSeconds, 0.0);
+        EXPECT_EQ(s.program.header.estimatedSeconds, s.estimatedSeconds);
+    }
+}
+
+TEST(Job, ProgramsReadBackSafely)
+{
+    Fixture f;
+    const Job& job = boxJob();
+    const JobParams p = fastParams();
+    const double Rs = boxPlan().stock.diameter / 2, L = boxPlan().stock.length;
+    const double clearZ = Rs + p.clearance;
+    const double maxFeed = std::min(f.machine.x.maxFeed, f.machine.y.maxFeed);
+    for (const auto& s : job.setups) {
+        const bool side = s.kind == Setup::Kind::Side;
+        const double safe = side ? clearZ : p.clearance;
+        const auto moves = readBack(s.program);
+        ASSERT_FALSE(moves.empty());
+        int tool = 0;
+        for (const auto& m : moves) {
+            if (m.kind == gcode::Move::ToolChange) tool = m.tool;
+            if (m.kind != gcode::Move::Rapid && m.kind != gcode::Move::Feed && m.kind != gcode::Move::ArcFeed) continue;
+            const Vec3 a(m.start.x, m.start.y, m.start.z), b(m.end.x, m.end.y, m.end.z);
+            // Travel: inside the stock's reach, never above the clearance.
+            EXPECT_LE(b.z(), safe + 1e-6) << s.name << " line " << m.line;
+            if (side) {
+                EXPECT_GE(b.x(), -3.0) << s.name << " line " << m.line;
+                EXPECT_LE(b.x(), L + 3.0) << s.name << " line " << m.line;
+                // A turns only at the clearance.
+                if (m.start.a != m.end.a) {
+                    EXPECT_GE(std::min(a.z(), b.z()), clearZ - 1e-6) << s.name << " line " << m.line;
+                }
+            } else {
+                EXPECT_EQ(m.start.a, m.end.a) << s.name << " line " << m.line;
+            }
+            if (m.kind == gcode::Move::Rapid) {
+                // No rapid below the clearance inside the stock envelope (sides), below the
+                // end face (ends) unless it is vertical.
+                const bool horizontal = std::hypot(b.x() - a.x(), b.y() - a.y()) > 1e-9;
+                if (horizontal && std::min(a.z(), b.z()) < safe - 1e-6) {
+                    for (int k = 0; k <= 20; ++k) {
+                        const Vec3 q = a + (b - a) * (k / 20.0);
+                        if (side) {
+                            EXPECT_GE(std::hypot(q.y(), q.z()), Rs - 1e-6) << s.name << " rapid in the stock, line " << m.line;
+                        } else {
+                            EXPECT_GE(q.z(), 0.0) << s.name << " rapid below the end face, line " << m.line;
+                        }
+                    }
+                }
+                continue;
+            }
+            EXPECT_GT(m.feed, 0.0);
+            EXPECT_LE(m.feed, maxFeed + 1e-9) << s.name << " line " << m.line;
+            // No gouge: the ball (T3) centre stays a radius away from the part, the flat
+            // (T1) never has its tip or rim inside the part (the allowance is 0.3 mm).
+            for (int k = 0; k <= 4; ++k) {
+                const Vec3 tip = a + (b - a) * (k / 4.0);
+                if (tool == 3) {
+                    const Vec3 c = toModel(s, tip + Vec3(0, 0, 0.5), L);
+                    EXPECT_GE(boxDistance(c), 0.5 - 2e-3) << s.name << " ball gouges, line " << m.line;
+                } else if (tool == 1) {
+                    for (int r = 0; r < 16; ++r) {
+                        const double t = 2 * M_PI * r / 16;
+                        const Vec3 rim = tip + Vec3(1.5 * std::cos(t), 1.5 * std::sin(t), 0);
+                        EXPECT_GE(boxDistance(toModel(s, rim, L)), -1e-6) << s.name << " flat gouges, line " << m.line;
+                    }
+                }
+            }
+        }
+    }
+}
+
+TEST(Job, FinishingReachesTheFaces)
+{
+    // On the flat side faces the ball's tip passes on the face (z = face height) somewhere.
+    const Job& job = boxJob();
+    for (std::size_t i = 0; i < 4; ++i) {
+        const auto& s = job.setups[i];
+        const auto& fin = s.operations[1].path;
+        double zmin = 1e9, zmax = -1e9;
+        for (const auto& m : fin.moves)
+            if (m.kind == MoveKind::Cut) {
+                zmin = std::min(zmin, m.to.z());
+                zmax = std::max(zmax, m.to.z());
+            }
+        // Face heights in the work frame are the box's half sizes (5 or 6 mm); most cuts run
+        // on the face, and over its edges the raster goes no deeper than the wall depth.
+        const double face = s.charts[0] <= 3 ? kHalfX : kHalfY;  // charts 2, 3: +-X; 4, 5: +-Y
+        (void)zmax;
+        // The passes on the face cover it: every point of its interior (away from the edges
+        // and from the clamped slabs) is within half a stepover of a cut at the face height.
+        const double halfWidth = s.charts[0] <= 3 ? kHalfY : kHalfX;
+        const double stepover = s.operations[1].stepover;
+        std::vector<std::pair<Vec3, Vec3>> onFace;
+        for (std::size_t k = 1; k < fin.moves.size(); ++k)
+            if (fin.moves[k].kind == MoveKind::Cut && std::abs(fin.moves[k].to.z() - face) < 1e-6 &&
+                std::abs(fin.moves[k - 1].to.z() - face) < 1e-6)
+                onFace.emplace_back(fin.moves[k - 1].to, fin.moves[k].to);
+        int uncovered = 0, samples = 0;
+        for (double x = 9; x <= 21; x += 0.5)
+            for (double y = -halfWidth + 1; y <= halfWidth - 1; y += 0.37) {
+                ++samples;
+                double best = 1e9;
+                for (const auto& [a, b] : onFace) {
+                    const Eigen::Vector2d d = (b - a).head<2>(), w = Eigen::Vector2d(x, y) - a.head<2>();
+                    const double t = d.squaredNorm() > 0 ? std::clamp(w.dot(d) / d.squaredNorm(), 0.0, 1.0) : 0.0;
+                    best = std::min(best, (w - t * d).norm());
+                }
+                uncovered += best > stepover / 2 + 1e-3;
+            }
+        EXPECT_EQ(uncovered, 0) << s.name << ": " << uncovered << " of " << samples << " face points away from any pass";
+        EXPECT_GE(zmin, face - std::max(fastParams().overlap, fastParams().gridCell) - 1e-6) << s.name;
+        EXPECT_EQ(s.unreachableArea, 0.0) << s.name;
+    }
+}
+
+TEST(Job, Deterministic)
+{
+    Fixture f;
+    core::NullProgress np;
+    const Job again = runJob(boxPlan(), fastParams(), f.machine, f.tools, np);
+    const Job& job = boxJob();
+    ASSERT_EQ(again.setups.size(), job.setups.size());
+    for (std::size_t i = 0; i < job.setups.size(); ++i)
+        EXPECT_EQ(gcode::post(again.setups[i].program, gcode::Dialect::Uccnc),
+                  gcode::post(job.setups[i].program, gcode::Dialect::Uccnc));
+}
+
+TEST(Job, WritesTheFolder)
+{
+    Fixture f;
+    test::TempDir tmp;
+    const auto dir = tmp / "job";
+    std::filesystem::create_directories(dir);
+    std::ofstream(dir / "09-stale.tap") << "old";
+    writeJob(boxJob(), boxPlan(), fastParams(), gcode::Dialect::Uccnc, f.machine, dir);
+    EXPECT_TRUE(std::filesystem::exists(dir / ("01-" + boxJob().setups[0].name + ".tap")));
+    EXPECT_TRUE(std::filesystem::exists(dir / "06-end-top.tap"));
+    EXPECT_TRUE(std::filesystem::exists(dir / "job.json"));
+    EXPECT_TRUE(std::filesystem::exists(dir / "setup-sheet.html"));
+    EXPECT_FALSE(std::filesystem::exists(dir / "09-stale.tap"));
+    std::ifstream in(dir / "job.json");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    EXPECT_NE(ss.str().find("\"format\": \"fresa-job\""), std::string::npos);
+    EXPECT_NE(ss.str().find("\"estimated_seconds\""), std::string::npos);
+    // GRBL 1.1 has no A axis: refused before anything is written.
+    const auto grblDir = tmp / "grbl";
+    EXPECT_THROW(writeJob(boxJob(), boxPlan(), fastParams(), gcode::Dialect::Grbl, f.machine, grblDir), core::InputError);
+    EXPECT_FALSE(std::filesystem::exists(grblDir / "job.json"));
+}
+
+TEST(Job, BadInput)
+{
+    Fixture f;
+    core::NullProgress np;
+    {   // A stock whose radius is above the rotary axis height hits the table.
+        JobPlan p = boxPlan();
+        p.stock = {2 * f.machine.a.centreHeight + 2, 30};
+        EXPECT_THROW(runJob(p, fastParams(), f.machine, f.tools, np), core::InputError);
+    }
+    {   // A tool that is not in the library.
+        JobParams j = fastParams();
+        j.finishingTool = 99;
+        EXPECT_THROW(runJob(boxPlan(), j, f.machine, f.tools, np), core::InputError);
+    }
+    {   // A plan whose model does not fit its stock (another model's plan).
+        JobPlan p = boxPlan();
+        p.stock.length = 12;
+        EXPECT_THROW(runJob(p, fastParams(), f.machine, f.tools, np), core::InputError);
+    }
+    {   // A tool longer than the machine's Z.
+        machine::ToolLibrary t = f.tools;
+        for (auto& tool : t.tools) tool.overallLength = 200, tool.stickout = 150;
+        EXPECT_THROW(runJob(boxPlan(), fastParams(), f.machine, t, np), core::InputError);
+    }
+    {   // Labels that do not match the model.
+        JobPlan p = boxPlan();
+        p.faceChart.pop_back();
+        EXPECT_THROW(runJob(p, fastParams(), f.machine, f.tools, np), core::InputError);
+    }
+}
+
+TEST(Job, FeedsAboveTheMachineAreClampedWithAWarning)
+{
+    Fixture f;
+    core::NullProgress np;
+    machine::MachineProfile slow = f.machine;
+    slow.x.maxFeed = slow.y.maxFeed = 100;
+    const Job job = runJob(boxPlan(), fastParams(), slow, f.tools, np);
+    bool warned = false;
+    for (const auto& w : job.warnings) warned = warned || w.find("clamped") != std::string::npos;
+    EXPECT_TRUE(warned);
+    for (const auto& s : job.setups)
+        for (const auto& op : s.operations) EXPECT_LE(op.feed, 100.0);
+}
+
+} // namespace
+} // namespace fresa::cam
