@@ -99,19 +99,26 @@ std::string svgOf(const Setup& s, double stockLength, double stockRadius)
     for (std::size_t k = 0; k < s.operations.size(); ++k) {
         const auto& moves = s.operations[k].path.moves;
         if (moves.empty()) continue;
-        const std::size_t stride = std::max<std::size_t>(1, moves.size() / 12000);
+        // Faithful at the picture's scale: a point is drawn when it is 0.75 px or more from
+        // the last one drawn (and always before a rapid), so the path keeps its shape.
         std::string d;
         bool pen = false;
-        for (std::size_t i = 0; i < moves.size(); i += stride) {
+        double lx = 0, ly = 0;
+        const double minStep = 0.75 / scale;
+        for (std::size_t i = 0; i < moves.size(); ++i) {
             const auto& m = moves[i];
             if (m.kind == MoveKind::Rapid) {
                 pen = false;
                 continue;
             }
+            const bool last = i + 1 == moves.size() || moves[i + 1].kind == MoveKind::Rapid;
+            if (pen && !last && std::hypot(m.to.x() - lx, m.to.y() - ly) < minStep) continue;
             d += pen ? 'L' : 'M';
             d += X(m.to.x());
             d += ' ';
             d += Y(m.to.y());
+            lx = m.to.x();
+            ly = m.to.y();
             pen = true;
         }
         out += "<path d=\"" + d + "\" fill=\"none\" stroke=\"" + colours[k % 4] +
