@@ -94,15 +94,41 @@ void slide(double* v, int n, int stride, int w, Better better, std::vector<doubl
     }
 }
 
+/// Extremum over the disc of `radius` around each cell centre (cells whose centres lie in
+/// the disc): for each row offset dj the disc spans |di| <= w(dj); the rows are filtered
+/// once per distinct half-width, then combined over the offsets.
 template <class Better>
 HeightGrid filter2(const HeightGrid& g, double radius, Better better)
 {
     HeightGrid out = g;
     if (g.nx <= 0 || g.ny <= 0) return out;
-    const int w = std::max(0, static_cast<int>(std::ceil(radius / g.cell)));
+    const int r = std::max(0, static_cast<int>(std::floor(radius / g.cell + 1e-9)));
+    std::vector<int> half(static_cast<std::size_t>(r) + 1);
+    for (int dj = 0; dj <= r; ++dj) {
+        const double q = radius / g.cell;
+        half[static_cast<std::size_t>(dj)] = static_cast<int>(std::floor(std::sqrt(std::max(0.0, q * q - double(dj) * dj)) + 1e-9));
+    }
+    std::vector<int> widths(half.begin(), half.end());
+    std::sort(widths.begin(), widths.end());
+    widths.erase(std::unique(widths.begin(), widths.end()), widths.end());
+    std::vector<std::vector<double>> rows(widths.size());
     std::vector<double> f, b;
-    for (int j = 0; j < g.ny; ++j) slide(out.z.data() + static_cast<std::size_t>(j) * g.nx, g.nx, 1, w, better, f, b);
-    for (int i = 0; i < g.nx; ++i) slide(out.z.data() + i, g.ny, g.nx, w, better, f, b);
+    for (std::size_t k = 0; k < widths.size(); ++k) {
+        rows[k] = g.z;
+        for (int j = 0; j < g.ny; ++j) slide(rows[k].data() + static_cast<std::size_t>(j) * g.nx, g.nx, 1, widths[k], better, f, b);
+    }
+    for (int j = 0; j < g.ny; ++j)
+        for (int i = 0; i < g.nx; ++i) {
+            double m = g.z[static_cast<std::size_t>(j) * g.nx + i];
+            for (int dj = -r; dj <= r; ++dj) {
+                const int jj = j + dj;
+                if (jj < 0 || jj >= g.ny) continue;
+                const int w = half[static_cast<std::size_t>(std::abs(dj))];
+                const std::size_t k = static_cast<std::size_t>(std::lower_bound(widths.begin(), widths.end(), w) - widths.begin());
+                m = better(m, rows[k][static_cast<std::size_t>(jj) * g.nx + i]);
+            }
+            out.z[static_cast<std::size_t>(j) * g.nx + i] = m;
+        }
     return out;
 }
 

@@ -220,7 +220,9 @@ struct SetupPlan {
 };
 
 /// Rest material top per grid cell in a setup's work frame: the first tri-dexel material
-/// met going down each column (step `step`, refined by bisection to step / 64).
+/// met going down each column (step `step`, refined by bisection to step / 64). Material
+/// thinner than `step` along the column can be missed at its very top: callers pass twice
+/// the tri-dexel cell and keep their links a clearance (1 mm by default) above the result.
 HeightGrid restTop(const DexelStock& stock, const Frame& frame, double x0, double y0, double cell, int nx, int ny,
                    double zHigh, double zLow, double step)
 {
@@ -385,26 +387,26 @@ void emitPath(gcode::ProgramBuilder& b, const Toolpath& path, double feed, doubl
 std::string holderCheck(const Toolpath& path, const HeightGrid& top, const machine::Tool& tool, const std::string& op)
 {
     if (top.nx <= 0) return {};
-    const auto maxWithin = [&](double x, double y, double radius) {
-        const int r = static_cast<int>(std::ceil(radius / top.cell));
-        const int ci = static_cast<int>(std::floor((x - top.x0) / top.cell + 0.5));
-        const int cj = static_cast<int>(std::floor((y - top.y0) / top.cell + 0.5));
-        double m = -kInf;
-        for (int j = std::max(0, cj - r); j <= std::min(top.ny - 1, cj + r); ++j)
-            for (int i = std::max(0, ci - r); i <= std::min(top.nx - 1, ci + r); ++i) {
-                const double dx = top.x0 + i * top.cell - x, dy = top.y0 + j * top.cell - y;
-                if (dx * dx + dy * dy <= radius * radius) m = std::max(m, top.z[static_cast<std::size_t>(j) * top.nx + i]);
-            }
-        return m;
+    // The highest material under the holder's and the shank's footprints, per position. The
+    // grid knows the material at cell centres: a footprint one cell narrower counts only
+    // the cells it surely covers (the planning kept the exact footprints off the part; this
+    // check is for material the simulation shows and the planning could not know).
+    const HeightGrid holderTop = maxFilter(top, std::max(0.0, tool.holderDiameter / 2 - top.cell));
+    const bool wideShank = tool.shankDiameter > tool.diameter + 1e-9;
+    const HeightGrid shankTop = wideShank ? maxFilter(top, std::max(0.0, tool.shankDiameter / 2 - top.cell)) : HeightGrid{};
+    auto at = [&](const HeightGrid& g, const Vec3& p) {
+        const int i = static_cast<int>(std::floor((p.x() - g.x0) / g.cell + 0.5));
+        const int j = static_cast<int>(std::floor((p.y() - g.y0) / g.cell + 0.5));
+        if (i < 0 || j < 0 || i >= g.nx || j >= g.ny) return -kInf;
+        return g.z[static_cast<std::size_t>(j) * g.nx + i];
     };
     std::size_t holderHits = 0, shankHits = 0;
     Vec3 holderFirst = Vec3::Zero(), shankFirst = Vec3::Zero();
     auto check = [&](const Vec3& p) {
-        if (maxWithin(p.x(), p.y(), tool.holderDiameter / 2) > p.z() + tool.stickout) {
+        if (at(holderTop, p) > p.z() + tool.stickout) {
             if (holderHits++ == 0) holderFirst = p;
         }
-        if (tool.shankDiameter > tool.diameter + 1e-9 &&
-            maxWithin(p.x(), p.y(), tool.shankDiameter / 2) > p.z() + tool.fluteLength) {
+        if (wideShank && at(shankTop, p) > p.z() + tool.fluteLength) {
             if (shankHits++ == 0) shankFirst = p;
         }
     };
@@ -418,13 +420,13 @@ std::string holderCheck(const Toolpath& path, const HeightGrid& top, const machi
         check(b);
     }
     std::string out;
-    auto at = [](const Vec3& p) { return "X" + fmt(p.x(), 2) + " Y" + fmt(p.y(), 2) + " Z" + fmt(p.z(), 2); };
+    auto where = [](const Vec3& p) { return "X" + fmt(p.x(), 2) + " Y" + fmt(p.y(), 2) + " Z" + fmt(p.z(), 2); };
     if (holderHits > 0)
         out += op + ": the holder of " + tool.name + " meets the stock at " + std::to_string(holderHits) +
-               " positions, first at " + at(holderFirst) + " (work coordinates): check before running, or use a longer stick-out";
+               " positions, first at " + where(holderFirst) + " (work coordinates): check before running, or use a longer stick-out";
     if (shankHits > 0)
         out += std::string(out.empty() ? "" : "; ") + op + ": the shank of " + tool.name + " rubs material left above its " +
-               fmt(tool.fluteLength) + " mm flutes at " + std::to_string(shankHits) + " positions, first at " + at(shankFirst) +
+               fmt(tool.fluteLength) + " mm flutes at " + std::to_string(shankHits) + " positions, first at " + where(shankFirst) +
                " (roughing steps on steep walls; a smaller stepdown or a longer-fluted cutter avoids it)";
     return out;
 }
@@ -784,7 +786,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         // Roughing: the rest material top and the floor of the flat cutter with the allowance.
         sub.report(0.0, "rest stock");
         auto t0 = Clock::now();
-        const HeightGrid top = restTop(rest, sp.frame, 0.0, -halfW, cell, sideNx, sideNy, ctx.Rs + 0.5, -ctx.Rs, params.restResolution);
+        const HeightGrid top = restTop(rest, sp.frame, 0.0, -halfW, cell, sideNx, sideNy, ctx.Rs + 0.5, -ctx.Rs, 2 * params.restResolution);
         job.timings.rest += since(t0);
         t0 = Clock::now();
         RoughingInput ri;
@@ -826,7 +828,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
                 if ((i & 1023) == 0) sub.check();
             }
         }
-        const HeightGrid topAfter = restTop(rest, sp.frame, 0.0, -halfW, cell, sideNx, sideNy, ctx.Rs + 0.5, -ctx.Rs, params.restResolution);
+        const HeightGrid topAfter = restTop(rest, sp.frame, 0.0, -halfW, cell, sideNx, sideNy, ctx.Rs + 0.5, -ctx.Rs, 2 * params.restResolution);
         job.timings.rest += since(t0);
         // After the roughing: the walls it leaves are what its holder could meet.
         if (auto w = holderCheck(ro.path, topAfter, rough, "roughing"); !w.empty()) s.warnings.push_back(w);
@@ -919,7 +921,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
             const core::Mesh work = transformed(keep, s.frame);
             const DropCutter dc(work);
             auto t0 = Clock::now();
-            const HeightGrid top = restTop(rest, s.frame, -halfW, -halfW, cell, endN, endN, 0.5, -ctx.L, params.restResolution);
+            const HeightGrid top = restTop(rest, s.frame, -halfW, -halfW, cell, endN, endN, 0.5, -ctx.L, 2 * params.restResolution);
             job.timings.rest += since(t0);
             t0 = Clock::now();
             RoughingInput ri;

@@ -119,9 +119,9 @@ struct FinishingResult {
 FinishingResult runFinishing(const FinishingInput& input, const FinishingParams& params,
                              core::Progress& progress);
 
-/// Sliding maximum of `g` over the square of half-width `radius` (mm) around each cell (a
-/// square holds the disc, so the result bounds what a disc of that radius meets). O(n) per
-/// row and column (van Herk / Gil-Werman).
+/// Maximum of `g` over the cells whose centres lie within `radius` (mm) of each cell's
+/// centre (a disc). Rows are filtered by van Herk / Gil-Werman sliding maxima, one pass per
+/// distinct half-width, then combined: O(n r).
 HeightGrid maxFilter(const HeightGrid& g, double radius);
 /// The same, minimum.
 HeightGrid minFilter(const HeightGrid& g, double radius);
