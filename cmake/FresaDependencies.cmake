@@ -24,6 +24,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(libserialport REQUIRED IMPORTED_TARGET libserialport)
 pkg_check_modules(libzip REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(tinyxml2 REQUIRED IMPORTED_TARGET tinyxml2)
+pkg_check_modules(libpng REQUIRED IMPORTED_TARGET libpng)  # verify report pictures (cam)
 
 if(FRESA_BUILD_GUI)
   find_package(Qt5 5.15 REQUIRED COMPONENTS Widgets OpenGL Test)

@@ -41,6 +41,13 @@ const std::vector<Command>& commands()
          "roughing and finishing toolpaths and writes DIR/NN-<setup>.<ext> (one program per setup, in "
          "order: .tap UCCNC, .nc grblHAL/GRBL, .ngc LinuxCNC), DIR/setup-sheet.html and DIR/job.json.",
          jobParams(), &runJob},
+        {"verify", "simulate a job on one stock and compare it with the model", "fresa verify JOB_DIR [options]",
+         "Parses the job's programs back, cuts one tri-dexel stock with all of them in order (A axis and end "
+         "setups included), checks rapids, shank and holder contact, travel, A limits, spindle and program "
+         "errors (each with program and line), and compares the result with the model. Writes REPORT_DIR "
+         "(default JOB_DIR/verify)/report.html with pictures, verify.json and simulated.stl. Exit 0 when within "
+         "tolerance with no finding, 3 when verification fails, 1 for bad input.",
+         verifyParams(), &runVerify},
         {"skeleton", "print the joint tree of a rigged character", "fresa skeleton FILE",
          "Loads a rigged character (glTF/GLB through tinygltf; FBX, X, Collada and others through "
          "assimp) and prints its joints as a tree with the number of vertices each influences.",

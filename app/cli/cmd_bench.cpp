@@ -102,6 +102,7 @@ int runBench(const std::vector<std::string>& words, const GuiLauncher&)
     const std::string what = args.positional.empty() ? "io" : args.positional.front();
     if (what == "plan") return runBenchPlan(p.data);
     if (what == "job") return runBenchJob(p.data);
+    if (what == "verify") return runBenchVerify(p.data);
     if (what == "send") return runBenchSend(p.lines, p.baud);
     if (what != "io") throw core::UsageError("unknown benchmark '" + what + "'; available: io, plan, job, send");
 

@@ -9,6 +9,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 #include <algorithm>
 #include <cmath>
@@ -88,6 +89,9 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
+/// Rays per side of an occupancy brick (DexelStock::brickBits_).
+constexpr int kBrick = 8;
+
 /// Pieces shorter than this fraction of the resolution are dropped when a cut splits an
 /// interval: float rounding of abutting cuts would otherwise leave slivers of ~1e-6 mm.
 constexpr double kSliverFraction = 1e-3;
@@ -143,6 +147,16 @@ double subtract(IntervalList& list, double t0, double t1, double minPiece)
     scratch.insert(scratch.end(), it, e);
     list.assign(scratch.data(), static_cast<std::uint32_t>(scratch.size()));
     return removed;
+}
+
+/// Whether any material interval of `list` meets the open range (t0, t1).
+bool meets(const IntervalList& list, double t0, double t1)
+{
+    for (const Interval& iv : list) {
+        if (iv.lo >= t1) return false;
+        if (iv.hi > t0) return true;
+    }
+    return false;
 }
 
 /// Length of [t0, t1] inside the material of `list`.
@@ -267,24 +281,38 @@ struct Pt {
     double t, s;
 };
 
-/// Clips a convex polygon (at most 12 vertices) by a half-plane, in place.
-void clip(std::vector<Pt>& poly, const HalfPlane& h)
+/// A convex polygon of at most 12 vertices, on the stack (clip() runs millions of times
+/// per program: no heap, no thread_local look-up).
+struct Poly {
+    std::array<Pt, 12> v;
+    int n = 0;
+    bool empty() const { return n == 0; }
+    const Pt* begin() const { return v.data(); }
+    const Pt* end() const { return v.data() + n; }
+    std::size_t size() const { return static_cast<std::size_t>(n); }
+    const Pt& operator[](std::size_t i) const { return v[i]; }
+};
+
+/// Clips a convex polygon by a half-plane, in place. Each clip adds at most one vertex:
+/// 4 + 8 planes stay within 12.
+void clip(Poly& poly, const HalfPlane& h)
 {
-    thread_local std::vector<Pt> out;
-    out.clear();
-    const std::size_t n = poly.size();
-    for (std::size_t i = 0; i < n; ++i) {
-        const Pt& a = poly[i];
-        const Pt& b = poly[(i + 1) % n];
+    Poly out;
+    const int n = poly.n;
+    for (int i = 0; i < n; ++i) {
+        const Pt& a = poly.v[i];
+        const Pt& b = poly.v[i + 1 == n ? 0 : i + 1];
         const double ea = h.eval(a.t, a.s), eb = h.eval(b.t, b.s);
-        if (ea >= 0) out.push_back(a);
-        if ((ea >= 0) != (eb >= 0)) {
+        if (ea >= 0 && out.n < 12) out.v[out.n++] = a;
+        if ((ea >= 0) != (eb >= 0) && out.n < 12) {
             const double lambda = ea / (ea - eb);
-            out.push_back({a.t + lambda * (b.t - a.t), a.s + lambda * (b.s - a.s)});
+            out.v[out.n++] = {a.t + lambda * (b.t - a.t), a.s + lambda * (b.s - a.s)};
         }
     }
-    poly.swap(out);
+    poly = out;
 }
+
+double r2_bound(double r, double height) { return r * r + 0.25 * height * height; }
 
 /// Ray interval of a swept cylinder, clipped to t in [tLo, tHi]. The inside is the
 /// projection on t of the convex region {(t, s) : s in [0, 1], axial and radial
@@ -305,8 +333,41 @@ Span raySweptCylinder(const Vec3& o, int d, const SweptCylinder& c, double tLo, 
     const Vec3 E = perp(e), F = perp(u), G = perp(c.motion);
     const double r2 = c.r * c.r;
 
-    thread_local std::vector<Pt> poly;
-    poly.assign({{tLo, 0.0}, {tHi, 0.0}, {tHi, 1.0}, {tLo, 1.0}});
+    // Cheap rejection first: the sweep lies within r_b = sqrt(r^2 + (height/2)^2) of the
+    // segment traced by the cylinder's centre.
+    {
+        const Vec3 c0 = c.base + 0.5 * c.height * a;
+        const double rb2 = r2_bound(c.r, c.height);
+        const Vec3 w = c.motion, m = o - c0;
+        // Closest approach of the ray o + t e_d (t free) and the segment c0 + s w (s in [0, 1]).
+        const double ww = w.squaredNorm(), wd = w[d], mw = m.dot(w), md = m[d];
+        double sBest = 0.0;
+        const double den = ww - wd * wd;
+        if (den > 1e-12 * std::max(ww, 1.0)) sBest = std::clamp((mw - wd * md) / den, 0.0, 1.0);
+        const Vec3 q = m - sBest * w;  // from the segment point to the ray origin
+        const double dist2 = q.squaredNorm() - q[d] * q[d];
+        if (dist2 > rb2) return span;
+    }
+    // Fast exact case: the ray runs along the axis and the motion is across it (z-level
+    // moves seen by the grid of the tool axis, in axis-aligned setups): the radial
+    // condition does not depend on t, the axial one not on s.
+    if (std::abs(ua) > 1.0 - 1e-12 && std::abs(da) <= 1e-12 * (c.motion.norm() + 1.0)) {
+        const double gg = G.squaredNorm();
+        const double sStar = gg > 0 ? std::clamp(E.dot(G) / gg, 0.0, 1.0) : 0.0;
+        if ((E - sStar * G).squaredNorm() > r2) return span;
+        double t0 = -ea / ua, t1 = (c.height - ea) / ua;
+        if (t0 > t1) std::swap(t0, t1);
+        t0 = std::max(t0, tLo);
+        t1 = std::min(t1, tHi);
+        if (t0 <= t1) span.add(t0, t1);
+        return span;
+    }
+    Poly poly;
+    poly.v[0] = {tLo, 0.0};
+    poly.v[1] = {tHi, 0.0};
+    poly.v[2] = {tHi, 1.0};
+    poly.v[3] = {tLo, 1.0};
+    poly.n = 4;
     std::array<HalfPlane, 8> planes;
     int nPlanes = 0;
     planes[nPlanes++] = {0.0, 0.0, 1.0};
@@ -419,15 +480,30 @@ void validateSimCutter(const SimCutter& c)
     }
 }
 
+/// Where a step's work coordinates sit in the stock frame: the A axis (side setups,
+/// p_s = Rx(-A) p_w) or a fixed rigid frame (end setups, p_s = toStock (p_w - offset)).
+struct StepFrame {
+    const Eigen::Matrix3d* toStock = nullptr;  ///< null: the A axis
+    Vec3 offset = Vec3::Zero();
+};
+
 /// One chordwise step of a move: the work-coordinate tip and the angle (radians) at both
 /// ends. A tool point given in the tool's own work-frame offset is exact at both ends.
 struct Step {
     Vec3 w0, w1;
     double a0, a1;
-    double dTheta() const { return std::abs(a1 - a0); }
-    Vec3 at0(const Vec3& offset) const { return rotateX(w0 + offset, -a0); }
-    Vec3 at1(const Vec3& offset) const { return rotateX(w1 + offset, -a1); }
-    Vec3 axisMid() const { return rotateX(Vec3::UnitZ(), -0.5 * (a0 + a1)); }
+    StepFrame frame;
+    double dTheta() const { return frame.toStock ? 0.0 : std::abs(a1 - a0); }
+    Vec3 map(const Vec3& w, double a) const
+    {
+        return frame.toStock ? Vec3(*frame.toStock * (w - frame.offset)) : rotateX(w, -a);
+    }
+    Vec3 at0(const Vec3& offset) const { return map(w0 + offset, a0); }
+    Vec3 at1(const Vec3& offset) const { return map(w1 + offset, a1); }
+    Vec3 axisMid() const
+    {
+        return frame.toStock ? Vec3(frame.toStock->col(2)) : rotateX(Vec3::UnitZ(), -0.5 * (a0 + a1));
+    }
 };
 
 /// Splits the move so that the chord of any tool point (at most `reach` mm from the tip,
@@ -435,9 +511,9 @@ struct Step {
 /// sagitta rho dtheta^2 / 8 <= tolerance / 2. Long linear steps are split too (at
 /// `maxStep` mm) so that bounding boxes stay tight.
 std::vector<Step> splitMove(const gcode::Vec4& from, const gcode::Vec4& to, double reach, double tolerance,
-                            double maxStep)
+                            double maxStep, const StepFrame& frame = {})
 {
-    const double dA = (to.a - from.a) * kPi / 180.0;
+    const double dA = frame.toStock ? 0.0 : (to.a - from.a) * kPi / 180.0;
     const double rho = std::max(std::hypot(from.y, from.z), std::hypot(to.y, to.z)) + reach;
     const double dTheta = std::sqrt(4 * tolerance / rho);
     const double len = std::sqrt((to.x - from.x) * (to.x - from.x) + (to.y - from.y) * (to.y - from.y) +
@@ -454,7 +530,7 @@ std::vector<Step> splitMove(const gcode::Vec4& from, const gcode::Vec4& to, doub
     for (std::size_t k = 0; k < n; ++k) {
         const double s0 = static_cast<double>(k) / static_cast<double>(n);
         const double s1 = static_cast<double>(k + 1) / static_cast<double>(n);
-        steps[k] = {work(s0), work(s1), angle(s0), angle(s1)};
+        steps[k] = {work(s0), work(s1), angle(s0), angle(s1), frame};
     }
     return steps;
 }
@@ -465,16 +541,84 @@ struct Primitive {
     SweptCylinder cyl;
 };
 
+/// What a primitive covers in the plane of one grid (the two axes across its rays): a
+/// convex polygon of at most 4 vertices (the capsule's segment, or the parallelogram the
+/// cylinder's axis sweeps) grown by a disc of radius r. Each row of rays only visits the
+/// columns inside it, instead of the whole bounding box (diagonal moves, round tools).
+struct Footprint {
+    std::array<std::array<double, 2>, 4> v{};
+    int n = 0;
+    double r = 0;
+
+    /// Range [lo, hi] of the first plane coordinate on the row where the second one is y;
+    /// empty (lo > hi) when the row misses it. Exact for the grown polygon: its boundary
+    /// lies on the vertex circles and the edges offset by +-r, and both lie inside it.
+    std::pair<double, double> row(double y) const
+    {
+        double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+        const double r2 = r * r;
+        for (int i = 0; i < n; ++i) {
+            const double dy = y - v[i][1];
+            if (dy * dy <= r2) {
+                const double w = std::sqrt(r2 - dy * dy);
+                lo = std::min(lo, v[i][0] - w);
+                hi = std::max(hi, v[i][0] + w);
+            }
+        }
+        const int edges = n == 2 ? 1 : n;
+        for (int i = 0; i < edges; ++i) {
+            const auto& A = v[i];
+            const auto& B = v[(i + 1) % n];
+            const double ex = B[0] - A[0], ey = B[1] - A[1], len = std::hypot(ex, ey);
+            if (len < 1e-12) continue;
+            const double nx = -ey / len * r, ny = ex / len * r;
+            for (double sgn : {1.0, -1.0}) {
+                const double ay = A[1] + sgn * ny, by = B[1] + sgn * ny;
+                if ((ay - y) * (by - y) > 0 || ay == by) continue;
+                const double t = (y - ay) / (by - ay);
+                const double x = A[0] + sgn * nx + t * ex;
+                lo = std::min(lo, x);
+                hi = std::max(hi, x);
+            }
+        }
+        return {lo, hi};
+    }
+};
+
+Footprint footprintOf(const Primitive& p, int a1, int a2)
+{
+    Footprint fp;
+    auto put = [&](const Vec3& q) { fp.v[fp.n++] = {q[a1], q[a2]}; };
+    if (p.capsule) {
+        put(p.cap.c0);
+        put(p.cap.c1);
+        fp.r = p.cap.r;
+    } else {
+        const SweptCylinder& c = p.cyl;
+        const Vec3 top = c.base + c.height * c.axis;
+        put(c.base);
+        put(c.base + c.motion);
+        put(top + c.motion);
+        put(top);
+        fp.r = c.r;
+    }
+    return fp;
+}
+
 /// Tool cylinder of radius r over heights [z0, z1] above the tip, swept over one step.
 /// Within a step it translates with the mid-step axis; cut into slices short enough that
 /// a slice (anchored exactly at its mid height at both ends) tilts by at most
-/// tolerance/2 at its ends: (height/2) (dtheta/2) <= tolerance/2.
+/// tolerance/2 at its ends: (height/2) (dtheta/2) <= tolerance/2. Slices are also at most
+/// 2.5 diameters tall: their bounding boxes and spheres then stay close to the sweep (a
+/// 12 mm flute of a 3 mm cutter would otherwise visit every ray of a 12 mm box per step),
+/// and the slices beyond the material's radius are skipped whole.
 void sweptCylinders(const Step& st, double z0, double z1, double r, double tolerance, std::vector<Primitive>& out)
 {
     if (z1 <= z0 || r <= 0) return;
     const double dTheta = st.dTheta();
-    const int slices =
-        dTheta > 0 ? std::max(1, static_cast<int>(std::ceil((z1 - z0) * dTheta / (2 * tolerance)))) : 1;
+    const double byTilt = dTheta > 0 ? std::ceil((z1 - z0) * dTheta / (2 * tolerance)) : 1.0;
+    const double byHeight = std::ceil((z1 - z0) / (5.0 * r));
+    const int slices = std::max(1, static_cast<int>(std::max(byTilt, byHeight)));
     const Vec3 a = st.axisMid();
     const double hs = (z1 - z0) / slices;
     for (int i = 0; i < slices; ++i) {
@@ -548,39 +692,111 @@ struct DexelAccess {
 
     static double coord(const DexelStock& s, int ax, int i) { return s.origin_[ax] + (i + 0.5) * s.h_; }
 
+    /// Bits of the 64 segments along grid d that [t0, t1] meets.
+    static std::uint64_t segmentBits(const DexelStock& s, int d, double t0, double t1)
+    {
+        const double seg = s.n_[d] * s.h_ / 64.0;
+        const double k0 = std::floor((t0 - s.origin_[d]) / seg), k1 = std::floor((t1 - s.origin_[d]) / seg);
+        if (k1 < 0 || k0 > 63 || k1 < k0) return 0;
+        const int a = static_cast<int>(std::max(0.0, k0)), b = static_cast<int>(std::min(63.0, k1));
+        return (~std::uint64_t{0} >> (63 - b)) & (~std::uint64_t{0} << a);
+    }
+
+    /// Recomputes the bits of brick (b1, b2) of grid d from its rays.
+    static void refreshBrick(DexelStock& s, int d, int b1, int b2)
+    {
+        const int a1 = p1(d), a2 = p2(d);
+        std::uint64_t bits = 0;
+        for (int i2 = b2 * kBrick; i2 < std::min(s.n_[a2], (b2 + 1) * kBrick); ++i2)
+            for (int i1 = b1 * kBrick; i1 < std::min(s.n_[a1], (b1 + 1) * kBrick); ++i1)
+                for (const Interval& iv : s.rays_[d][static_cast<std::size_t>(i1) + static_cast<std::size_t>(s.n_[a1]) * i2])
+                    bits |= segmentBits(s, d, iv.lo, iv.hi);
+        const std::size_t b = static_cast<std::size_t>(b1) + static_cast<std::size_t>(s.bricksAcross_[d]) * b2;
+        s.brickBits_[d][b] = bits;
+        s.brickDirty_[d][b] = 0;
+    }
+
     /// Calls f(d, rayIndex, origin, tLo, tHi) -> double for every ray of every grid in the
     /// box; rows in parallel when there are many and `parallel`; returns the sum in row order.
+    /// `mutableStock`: the same stock when f may remove material (cut): bricks are then
+    /// refreshed when dirty and marked dirty where f returned > 0. Null: read-only (bits
+    /// possibly stale, still a superset).
     template <class F>
-    static double forRaysInBox(const DexelStock& s, const core::BoundingBox& box, F&& f, bool parallel = true)
+    static double forRaysInBox(const DexelStock& s, const core::BoundingBox& box, F&& f, bool parallel = true,
+                               int stride = 1, const Primitive* prim = nullptr, DexelStock* mutableStock = nullptr,
+                               int onlyGrid = -1)
     {
         double total = 0.0;
         for (int d = 0; d < 3; ++d) {
+            if (onlyGrid >= 0 && d != onlyGrid) continue;
             const int a1 = p1(d), a2 = p2(d);
-            const auto [i1lo, i1hi] = range(s, a1, box.min[a1], box.max[a1]);
-            const auto [i2lo, i2hi] = range(s, a2, box.min[a2], box.max[a2]);
+            auto [i1lo, i1hi] = range(s, a1, box.min[a1], box.max[a1]);
+            auto [i2lo, i2hi] = range(s, a2, box.min[a2], box.max[a2]);
+            if (stride > 1) {  // only rays whose indices are multiples of the stride
+                i1lo = (i1lo + stride - 1) / stride * stride;
+                i2lo = (i2lo + stride - 1) / stride * stride;
+            }
             if (i1lo > i1hi || i2lo > i2hi) continue;
             const double tLo = std::max(box.min[d], s.origin_[d]);
             const double tHi = std::min(box.max[d], s.origin_[d] + s.n_[d] * s.h_);
             if (tLo > tHi) continue;
+            Footprint fp;
+            if (prim) fp = footprintOf(*prim, a1, a2);
+            const std::uint64_t want = segmentBits(s, d, tLo, tHi);
+            if (want == 0) continue;
+            const int rows = i2hi - i2lo + 1;
+            const std::size_t count = static_cast<std::size_t>(rows) * (i1hi - i1lo + 1);
+            const bool serial = !parallel || count < 4096 || rows < 2 || stride > 1;
+            // Parallel rows go by whole brick rows: each brick is refreshed and marked by one task.
+            DexelStock* refresh = mutableStock;
             auto row = [&, d = d, a1 = a1, a2 = a2, i1lo = i1lo, i1hi = i1hi](int i2) {
                 double sum = 0.0;
                 Vec3 o = Vec3::Zero();
                 o[a2] = coord(s, a2, i2);
-                for (int i1 = i1lo; i1 <= i1hi; ++i1) {
-                    o[a1] = coord(s, a1, i1);
-                    sum += f(d, static_cast<std::size_t>(i1) + static_cast<std::size_t>(s.n_[a1]) * i2, o, tLo, tHi);
+                int c0 = i1lo, c1 = i1hi;
+                if (prim) {
+                    const auto [lo, hi] = fp.row(o[a2]);
+                    if (!(lo <= hi)) return 0.0;
+                    const auto [r0, r1] = range(s, a1, lo, hi);
+                    c0 = std::max(c0, r0);
+                    c1 = std::min(c1, r1);
+                    if (stride > 1) c0 = (c0 + stride - 1) / stride * stride;
+                }
+                const int b2 = i2 / kBrick;
+                const std::size_t brickRow = static_cast<std::size_t>(s.bricksAcross_[d]) * b2;
+                for (int i1 = c0; i1 <= c1;) {
+                    // One brick's columns at a time: skipped whole when its bits miss.
+                    const int b1 = i1 / kBrick, end = std::min(c1, b1 * kBrick + kBrick - 1);
+                    const std::size_t b = brickRow + static_cast<std::size_t>(b1);
+                    if ((s.brickBits_[d][b] & want) != 0 && refresh && s.brickDirty_[d][b])
+                        refreshBrick(*refresh, d, b1, b2);
+                    if ((s.brickBits_[d][b] & want) == 0) {
+                        i1 = end + 1;
+                        if (stride > 1) i1 = (i1 + stride - 1) / stride * stride;
+                        continue;
+                    }
+                    double brickSum = 0.0;
+                    for (; i1 <= end; i1 += stride) {
+                        o[a1] = coord(s, a1, i1);
+                        brickSum +=
+                            f(d, static_cast<std::size_t>(i1) + static_cast<std::size_t>(s.n_[a1]) * i2, o, tLo, tHi);
+                    }
+                    if (refresh && brickSum > 0) refresh->brickDirty_[d][b] = 1;
+                    sum += brickSum;
                 }
                 return sum;
             };
-            const int rows = i2hi - i2lo + 1;
-            const std::size_t count = static_cast<std::size_t>(rows) * (i1hi - i1lo + 1);
-            if (!parallel || count < 4096 || rows < 2) {
-                for (int i2 = i2lo; i2 <= i2hi; ++i2) total += row(i2);
+            if (serial) {
+                for (int i2 = i2lo; i2 <= i2hi; i2 += stride) total += row(i2);
             } else {
                 std::vector<double> sums(rows, 0.0);
-                tbb::parallel_for(tbb::blocked_range<int>(i2lo, i2hi + 1), [&](const tbb::blocked_range<int>& r) {
-                    for (int i2 = r.begin(); i2 != r.end(); ++i2) sums[i2 - i2lo] = row(i2);
-                });
+                tbb::parallel_for(tbb::blocked_range<int>(i2lo / kBrick, i2hi / kBrick + 1),
+                                  [&](const tbb::blocked_range<int>& r) {
+                                      for (int b2 = r.begin(); b2 != r.end(); ++b2)
+                                          for (int i2 = std::max(i2lo, b2 * kBrick);
+                                               i2 <= std::min(i2hi, b2 * kBrick + kBrick - 1); ++i2)
+                                              sums[i2 - i2lo] = row(i2);
+                                  });
                 for (double v : sums) total += v;
             }
         }
@@ -598,18 +814,62 @@ struct DexelAccess {
         return raySweptCylinder(o, d, p.cyl, tLo, tHi);
     }
 
-    static double cutPrimitive(DexelStock& s, const Primitive& p)
+    /// Whether primitive p stays outside the material's radius about the X axis (stock
+    /// frame): its centre segment's distance from the axis minus its bounding radius.
+    static bool beyondMaterialRadius(const DexelStock& s, const Primitive& p)
+    {
+        Vec3 c0, c1;
+        double rb;
+        if (p.capsule) {
+            c0 = p.cap.c0;
+            c1 = p.cap.c1;
+            rb = p.cap.r;
+        } else {
+            c0 = p.cyl.base + 0.5 * p.cyl.height * p.cyl.axis;
+            c1 = c0 + p.cyl.motion;
+            rb = std::sqrt(r2_bound(p.cyl.r, p.cyl.height));
+        }
+        // Distance from the origin of the YZ projection of the segment c0 c1.
+        const double y0 = c0.y(), z0 = c0.z(), dy = c1.y() - y0, dz = c1.z() - z0;
+        const double len2 = dy * dy + dz * dz;
+        const double t = len2 > 0 ? std::clamp(-(y0 * dy + z0 * dz) / len2, 0.0, 1.0) : 0.0;
+        return std::hypot(y0 + t * dy, z0 + t * dz) - rb >= s.materialRadius_;
+    }
+
+    /// Cuts primitive p from grid `grid` only: the three grids share no data, so a move's
+    /// primitives run on the grids concurrently (each grid in the primitives' order).
+    static double cutPrimitive(DexelStock& s, const Primitive& p, int grid)
     {
         const core::BoundingBox box = p.capsule ? capsuleBox(p.cap) : sweptCylinderBox(p.cyl);
         const double minPiece = kSliverFraction * s.h_;
         return forRaysInBox(s, box, [&](int d, std::size_t ray, const Vec3& o, double tLo, double tHi) {
             IntervalList& list = s.rays_[d][ray];
-            if (list.size() == 0) return 0.0;
+            // Rays whose material does not reach into the primitive's box range along
+            // them cannot lose anything: skip the exact interval.
+            if (!meets(list, tLo, tHi)) return 0.0;
             const Span sp = interval(d, o, p, tLo, tHi);
             if (sp.empty()) return 0.0;
             return subtract(list, sp.lo, sp.hi, minPiece);
-        });
+        }, /*parallel=*/true, /*stride=*/1, &p, &s, grid);
     }
+
+    /// Highest work-frame Z of the grid box in a fixed frame, mm.
+    static double workTop(const DexelStock& s, const StepFrame& frame)
+    {
+        const Vec3 up = frame.toStock->col(2);  // work +Z in the stock frame
+        double top = -std::numeric_limits<double>::infinity();
+        for (int c = 0; c < 8; ++c) {
+            const Vec3 p = s.origin_ + s.h_ * Vec3((c & 1) ? s.n_[0] : 0, (c & 2) ? s.n_[1] : 0, (c & 4) ? s.n_[2] : 0);
+            top = std::max(top, up.dot(p) + frame.offset.z());
+        }
+        return top;
+    }
+
+    static double cutImpl(DexelStock& s, const SimCutter& cutter, const gcode::Vec4& from, const gcode::Vec4& to,
+                          double chordTolerance, const StepFrame& frame);
+    static double collisionImpl(const DexelStock& s, const SimCutter& cutter, double shankLength,
+                                const gcode::Vec4& from, const gcode::Vec4& to, const StepFrame& frame,
+                                double sampleSpacing);
 
     static double nodeCoord(const DexelStock& s, int ax, long i, int m) { return s.origin_[ax] + (m * i + 0.5) * s.h_; }
 };
@@ -632,8 +892,14 @@ void DexelStock::init(const core::BoundingBox& box, double resolution)
         total += count;
     }
     (void)total;
-    for (int d = 0; d < 3; ++d)
+    for (int d = 0; d < 3; ++d) {
         rays_[d].assign(static_cast<std::size_t>(n_[DexelAccess::p1(d)]) * n_[DexelAccess::p2(d)], IntervalList{});
+        const int b1 = (n_[DexelAccess::p1(d)] + kBrick - 1) / kBrick, b2 = (n_[DexelAccess::p2(d)] + kBrick - 1) / kBrick;
+        bricksAcross_[d] = b1;
+        // Everything may hold material and is dirty: the first visit computes the bits.
+        brickBits_[d].assign(static_cast<std::size_t>(b1) * b2, ~std::uint64_t{0});
+        brickDirty_[d].assign(static_cast<std::size_t>(b1) * b2, 1);
+    }
 }
 
 DexelStock DexelStock::cylinder(double diameter, double length, double resolution)
@@ -649,6 +915,7 @@ DexelStock DexelStock::cylinder(double diameter, double length, double resolutio
     box.extend(Vec3(length, R, R));
     DexelStock s;
     s.init(box, resolution);
+    s.materialRadius_ = R;
     for (int d = 0; d < 3; ++d) {
         const int a1 = DexelAccess::p1(d), a2 = DexelAccess::p2(d);
         for (int i2 = 0; i2 < s.n_[a2]; ++i2)
@@ -689,6 +956,9 @@ DexelStock DexelStock::fromMesh(const core::Mesh& closedMesh, double resolution)
         throw core::UsageError("dexel stock: resolution must lie in (0, mesh size] mm, got " + std::to_string(resolution));
     DexelStock s;
     s.init(box, resolution);
+    // The distance to the X axis is convex: its maximum over a triangle is at a vertex.
+    s.materialRadius_ = 0.0;
+    for (const Vec3& v : closedMesh.vertices) s.materialRadius_ = std::max(s.materialRadius_, std::hypot(v.y(), v.z()));
     const auto tris = closedMesh.triangles();
     const auto& V = closedMesh.vertices;
 
@@ -782,29 +1052,62 @@ std::vector<Interval> DexelStock::rayIntervals(int axis, int i1, int i2) const
     return {l.begin(), l.end()};
 }
 
-double DexelStock::cut(const SimCutter& cutter, const gcode::Vec4& from, const gcode::Vec4& to, double chordTolerance)
+namespace {
+
+/// Lower bound (mm) of the distance from the A axis of any point of the work-frame box
+/// y in [y0 - r, y1 + r], z in [z0, z1]: rotation about X keeps distances to the axis.
+double axisDistanceBound(double y0, double y1, double z0, double z1, double r)
+{
+    const double lo = std::min(y0, y1) - r, hi = std::max(y0, y1) + r;
+    const double dy = lo > 0 ? lo : hi < 0 ? -hi : 0.0;
+    const double dz = z0 > 0 ? z0 : z1 < 0 ? -z1 : 0.0;
+    return std::hypot(dy, dz);
+}
+
+} // namespace
+
+double DexelAccess::cutImpl(DexelStock& s, const SimCutter& cutter, const gcode::Vec4& from, const gcode::Vec4& to,
+                            double chordTolerance, const StepFrame& frame)
 {
     validateSimCutter(cutter);
     if (!(chordTolerance > 0) || !std::isfinite(chordTolerance))
         throw core::UsageError("simulation: chord tolerance must be > 0 mm");
     if (!finite(from) || !finite(to)) throw core::UsageError("simulation: move end is not finite");
     const double R = cutter.diameter / 2;
+    // A-axis moves whose flutes stay outside the material's radius touch nothing (rapids
+    // and links above the stock): the common case, answered without visiting a ray.
+    if (!frame.toStock &&
+        axisDistanceBound(from.y, to.y, std::min(from.z, to.z), std::max(from.z, to.z) + cutter.fluteLength, R) >=
+            s.materialRadius_)
+        return 0.0;
+    if (frame.toStock && std::min(from.z, to.z) >= workTop(s, frame)) return 0.0;
     const double reach = cutter.fluteLength + R;
-    const auto steps = splitMove(from, to, reach, chordTolerance, std::max(2 * cutter.diameter, 8 * h_));
-    const double scallop = std::min(chordTolerance, h_ / 4);
-    std::vector<Primitive> prims;
-    double removedLength = 0.0;
-    for (const Step& st : steps) {
-        prims.clear();
-        flutePrimitives(cutter, st, chordTolerance, scallop, prims);
-        for (const Primitive& p : prims) removedLength += DexelAccess::cutPrimitive(*this, p);
-    }
-    return removedLength * h_ * h_ / 3.0;
+    const auto steps = splitMove(from, to, reach, chordTolerance, std::max(2 * cutter.diameter, 8 * s.h_), frame);
+    const double scallop = std::min(chordTolerance, s.h_ / 4);
+    thread_local std::vector<Primitive> prims;
+    prims.clear();
+    for (const Step& st : steps) flutePrimitives(cutter, st, chordTolerance, scallop, prims);
+    prims.erase(std::remove_if(prims.begin(), prims.end(), [&](const Primitive& p) { return beyondMaterialRadius(s, p); }),
+                prims.end());
+    if (prims.empty()) return 0.0;
+    // Per grid in primitive order, grids in parallel; the sums are added in grid order, so
+    // the result does not depend on the thread count.
+    std::array<double, 3> removed{0.0, 0.0, 0.0};
+    const std::vector<Primitive>& list = prims;
+    auto grid = [&](int d) {
+        for (const Primitive& p : list) removed[d] += cutPrimitive(s, p, d);
+    };
+    tbb::parallel_invoke([&] { grid(0); }, [&] { grid(1); }, [&] { grid(2); });
+    return (removed[0] + removed[1] + removed[2]) * s.h_ * s.h_ / 3.0;
 }
 
-double DexelStock::collisionVolume(const SimCutter& cutter, double shankLength, const gcode::Vec4& from,
-                                   const gcode::Vec4& to) const
+double DexelAccess::collisionImpl(const DexelStock& s, const SimCutter& cutter, double shankLength,
+                                  const gcode::Vec4& from, const gcode::Vec4& to, const StepFrame& frame,
+                                  double sampleSpacing)
 {
+    if (!std::isfinite(sampleSpacing) || sampleSpacing < 0)
+        throw core::UsageError("simulation: collision sample spacing must be >= 0 mm");
+    const int stride = std::max(1, static_cast<int>(std::floor(sampleSpacing / s.h_ + 1e-9)));
     validateSimCutter(cutter);
     if (!std::isfinite(cutter.shankDiameter) || cutter.shankDiameter <= 0)
         throw core::UsageError("simulation cutter: shank diameter must be > 0 mm");
@@ -812,22 +1115,32 @@ double DexelStock::collisionVolume(const SimCutter& cutter, double shankLength, 
         throw core::UsageError("simulation: shank length must be > 0 mm");
     if (!finite(from) || !finite(to)) throw core::UsageError("simulation: move end is not finite");
     const double Rs = cutter.shankDiameter / 2;
-    const auto steps = splitMove(from, to, cutter.fluteLength + shankLength + Rs, h_,
-                                 std::max(2 * cutter.shankDiameter, 8 * h_));
+    const double base = cutter.fluteLength;
+    if (!frame.toStock && axisDistanceBound(from.y, to.y, std::min(from.z, to.z) + base,
+                                            std::max(from.z, to.z) + base + shankLength, Rs) >= s.materialRadius_)
+        return 0.0;
+    if (frame.toStock && std::min(from.z, to.z) + base >= workTop(s, frame)) return 0.0;
+    const double h = s.h_;
+    const auto steps = splitMove(from, to, base + shankLength + Rs, h, std::max(2 * cutter.shankDiameter, 8 * h), frame);
     // Union of the steps' ray intervals, per grid, then measured against the material.
     std::array<std::vector<std::pair<std::size_t, Span>>, 3> hits;
     std::vector<Primitive> prims;
     for (const Step& st : steps) {
         prims.clear();
-        sweptCylinders(st, cutter.fluteLength, cutter.fluteLength + shankLength, Rs, h_, prims);
+        sweptCylinders(st, base, base + shankLength, Rs, h, prims);
         for (const Primitive& p : prims) {
-        const core::BoundingBox box = sweptCylinderBox(p.cyl);
-            DexelAccess::forRaysInBox(*this, box, [&](int d, std::size_t ray, const Vec3& o, double tLo, double tHi) {
-            if (rays_[d][ray].size() == 0) return 0.0;
-            const Span sp = DexelAccess::interval(d, o, p, tLo, tHi);
-            if (!sp.empty()) hits[d].emplace_back(ray, sp);
-            return 0.0;
-        }, /*parallel=*/false);
+            if (beyondMaterialRadius(s, p)) continue;
+            const core::BoundingBox box = sweptCylinderBox(p.cyl);
+            forRaysInBox(
+                s, box,
+                [&](int d, std::size_t ray, const Vec3& o, double tLo, double tHi) {
+                    const IntervalList& list = s.rays_[d][ray];
+                    if (!meets(list, tLo, tHi)) return 0.0;
+                    const Span sp = interval(d, o, p, tLo, tHi);
+                    if (!sp.empty()) hits[d].emplace_back(ray, sp);
+                    return 0.0;
+                },
+                /*parallel=*/false, stride, &p);
         }
     }
     double length = 0.0;
@@ -842,15 +1155,61 @@ double DexelStock::collisionVolume(const SimCutter& cutter, double shankLength, 
             for (e = b + 1; e < v.size() && v[e].first == v[b].first; ++e) {
                 if (v[e].second.lo <= cur.hi) cur.hi = std::max(cur.hi, v[e].second.hi);
                 else {
-                    length += overlapLength(rays_[d][v[b].first], cur.lo, cur.hi);
+                    length += overlapLength(s.rays_[d][v[b].first], cur.lo, cur.hi);
                     cur = v[e].second;
                 }
             }
-            length += overlapLength(rays_[d][v[b].first], cur.lo, cur.hi);
+            length += overlapLength(s.rays_[d][v[b].first], cur.lo, cur.hi);
             b = e;
         }
     }
-    return length * h_ * h_ / 3.0;
+    return length * h * h * stride * stride / 3.0;
+}
+
+namespace {
+
+StepFrame fixedFrame(const Eigen::Matrix3d& stockToWorkRotation, const Vec3& offset, Eigen::Matrix3d& storage)
+{
+    const double orthogonality = (stockToWorkRotation * stockToWorkRotation.transpose() - Eigen::Matrix3d::Identity())
+                                     .cwiseAbs()
+                                     .maxCoeff();
+    if (!stockToWorkRotation.allFinite() || !offset.allFinite() || orthogonality > 1e-6 ||
+        stockToWorkRotation.determinant() < 0)
+        throw core::UsageError("simulation: the setup frame is not a finite rotation and offset");
+    storage = stockToWorkRotation.transpose();
+    return {&storage, offset};
+}
+
+gcode::Vec4 noA(const Vec3& p) { return {p.x(), p.y(), p.z(), 0.0}; }
+
+} // namespace
+
+double DexelStock::cut(const SimCutter& cutter, const gcode::Vec4& from, const gcode::Vec4& to, double chordTolerance)
+{
+    return DexelAccess::cutImpl(*this, cutter, from, to, chordTolerance, {});
+}
+
+double DexelStock::cut(const SimCutter& cutter, const Vec3& from, const Vec3& to,
+                       const Eigen::Matrix3d& stockToWorkRotation, const Vec3& offset, double chordTolerance)
+{
+    Eigen::Matrix3d toStock;
+    const StepFrame frame = fixedFrame(stockToWorkRotation, offset, toStock);
+    return DexelAccess::cutImpl(*this, cutter, noA(from), noA(to), chordTolerance, frame);
+}
+
+double DexelStock::collisionVolume(const SimCutter& cutter, double shankLength, const gcode::Vec4& from,
+                                   const gcode::Vec4& to, double sampleSpacing) const
+{
+    return DexelAccess::collisionImpl(*this, cutter, shankLength, from, to, {}, sampleSpacing);
+}
+
+double DexelStock::collisionVolume(const SimCutter& cutter, double shankLength, const Vec3& from, const Vec3& to,
+                                   const Eigen::Matrix3d& stockToWorkRotation, const Vec3& offset,
+                                   double sampleSpacing) const
+{
+    Eigen::Matrix3d toStock;
+    const StepFrame frame = fixedFrame(stockToWorkRotation, offset, toStock);
+    return DexelAccess::collisionImpl(*this, cutter, shankLength, noA(from), noA(to), frame, sampleSpacing);
 }
 
 bool DexelStock::isMaterial(const Vec3& p) const

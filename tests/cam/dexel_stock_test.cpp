@@ -315,6 +315,54 @@ TEST(DexelStock, DeterministicAcrossRuns)
         }
 }
 
+TEST(DexelStock, FixedFrameCutFacesAnEnd)
+{
+    // An end setup (job.hpp): work X Y Z = stock y, z, x - 30, tool along stock +X.
+    DexelStock s = DexelStock::cylinder(20, 30, 0.1);
+    Eigen::Matrix3d rot;
+    rot << 0, 1, 0, 0, 0, 1, 1, 0, 0;
+    const core::Vec3 off(0, 0, -30);
+    const double before = s.volume();
+    // A 4 mm flat 1 mm below the end face along work X: a band |z| <= 2 of the end disc.
+    const double removed = s.cut(flat(4), core::Vec3(-12, 0, -1), core::Vec3(12, 0, -1), rot, off);
+    const double expected = 2 * (2 * std::sqrt(96.0) + 100 * std::asin(0.2));  // int_-2^2 2 sqrt(100 - z^2) dz
+    EXPECT_NEAR(removed, expected, 0.01 * expected);
+    EXPECT_NEAR(before - s.volume(), expected, 0.01 * expected);
+    EXPECT_FALSE(s.isMaterial(core::Vec3(29.5, 0, 0)));
+    EXPECT_FALSE(s.isMaterial(core::Vec3(29.5, 5, 1.5)));
+    EXPECT_TRUE(s.isMaterial(core::Vec3(29.5, 0, 2.6)));
+    EXPECT_TRUE(s.isMaterial(core::Vec3(28.7, 0, 0)));
+    // The faced bottom is exact along the X rays: it ends at x = 29.
+    const auto n = s.gridSize();
+    const auto iv = s.rayIntervals(0, n[1] / 2, n[2] / 2);
+    ASSERT_EQ(iv.size(), 1u);
+    EXPECT_NEAR(iv[0].hi, 29.0, 1e-5);
+
+    // The shank (6 mm) above 0.5 mm flutes, at the band's end: half a millimetre of the
+    // untouched end face under its disc outside the band.
+    SimCutter c = flat(4, 0.5);
+    c.shankDiameter = 6;
+    const double v = s.collisionVolume(c, 10, core::Vec3(0, 6, -1), core::Vec3(0, 6, -1), rot, off);
+    EXPECT_NEAR(v, kPi * 9 * 0.5, 0.05 * kPi * 9 * 0.5);
+    // Above the end face nothing is met, and no ray is visited for it.
+    EXPECT_EQ(s.cut(flat(4), core::Vec3(-12, 0, 0.5), core::Vec3(12, 6, 0.5), rot, off), 0.0);
+    Eigen::Matrix3d bad = rot;
+    bad(0, 0) = 0.5;
+    EXPECT_THROW(s.cut(flat(4), core::Vec3(0, 0, 0), core::Vec3(1, 0, 0), bad, off), core::UsageError);
+    EXPECT_THROW(s.collisionVolume(c, 1, core::Vec3(0, 0, 0), core::Vec3(1, 0, 0), rot, off, -1.0), core::UsageError);
+}
+
+TEST(DexelStock, SampledCollisionVolumeApproximatesTheFullOne)
+{
+    DexelStock s = boxStock(0.05);
+    SimCutter c = flat(4, 3);
+    c.shankDiameter = 6;
+    const double full = s.collisionVolume(c, 20, at(10, 0, 5), at(20, 0, 5));
+    const double sampled = s.collisionVolume(c, 20, at(10, 0, 5), at(20, 0, 5), 0.2);
+    EXPECT_NEAR(sampled, full, 0.05 * full);
+    EXPECT_NE(sampled, full);  // every 4th ray only
+}
+
 TEST(DexelStock, BadParametersThrow)
 {
     EXPECT_THROW(DexelStock::cylinder(-1, 10, 0.1), core::UsageError);

@@ -40,6 +40,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 namespace fresa::cam {
@@ -94,15 +95,34 @@ public:
     /// interval is computed exactly). Without A motion the sweep is exact per ray.
     /// Returns the removed volume, mm^3 (interval length removed x cell area, averaged
     /// over the three grids). Throws core::UsageError for a bad cutter or tolerance.
+    /// Cost: only the rays under each primitive's footprint are visited (per row, not the
+    /// bounding box), bricks of 8 x 8 rays without material in range are skipped, moves
+    /// beyond the material's radius about X return at once, and the three grids are cut
+    /// concurrently (the result does not depend on the thread count).
     double cut(const SimCutter& cutter, const gcode::Vec4& from, const gcode::Vec4& to, double chordTolerance = 0.01);
+    /// The same in a fixed setup frame (3-axis end setups): work coordinates
+    /// p_w = stockToWorkRotation p_s + offset (mm; the rotation orthonormal, det +1), the
+    /// tool axis +Z of the work frame (stockToWorkRotation^T e_z in the stock frame), no A.
+    /// Every sweep is then exact per ray (spheres, bull corner spheres as above).
+    /// Throws core::UsageError for a bad cutter, tolerance or frame.
+    double cut(const SimCutter& cutter, const core::Vec3& from, const core::Vec3& to,
+               const Eigen::Matrix3d& stockToWorkRotation, const core::Vec3& offset, double chordTolerance = 0.01);
 
     /// Volume (mm^3) of material that the shank cylinder above the flutes (diameter
     /// cutter.shankDiameter, heights [fluteLength, fluteLength + shankLength] above the
     /// tip) meets while moving from `from` to `to`, without removing anything. The sweep
     /// is the union over the move (no double counting); its chord tolerance is the
-    /// resolution. Throws core::UsageError for a bad cutter or shankLength <= 0.
+    /// resolution. sampleSpacing (mm, >= 0; default 0 = every ray): visit only the rays
+    /// whose indices are multiples of k = max(1, floor(sampleSpacing / resolution)) across
+    /// each grid, each standing for k x k rays (k^2 times cheaper; contacts narrower than
+    /// k x resolution may be missed: for crash checks, not for volumes).
+    /// Throws core::UsageError for a bad cutter, shankLength <= 0 or sampleSpacing < 0.
     double collisionVolume(const SimCutter& cutter, double shankLength, const gcode::Vec4& from,
-                           const gcode::Vec4& to) const;
+                           const gcode::Vec4& to, double sampleSpacing = 0.0) const;
+    /// The same in a fixed setup frame (see the fixed-frame cut()).
+    double collisionVolume(const SimCutter& cutter, double shankLength, const core::Vec3& from, const core::Vec3& to,
+                           const Eigen::Matrix3d& stockToWorkRotation, const core::Vec3& offset,
+                           double sampleSpacing = 0.0) const;
 
     /// Majority vote of the three dexels through the point's cell (file comment).
     bool isMaterial(const core::Vec3& stockPoint) const;
@@ -166,6 +186,16 @@ private:
     core::Vec3 origin_ = core::Vec3::Zero();  ///< grid min corner; ray (i1, i2) at origin + (i + 0.5) h
     std::array<int, 3> n_{0, 0, 0};
     std::array<std::vector<IntervalList>, 3> rays_;
+    /// Upper bound of the material's distance from the X axis, mm (cuts only shrink it).
+    double materialRadius_ = std::numeric_limits<double>::infinity();
+    /// Occupancy of 8 x 8 bricks of rays per grid: bit k set when a ray of the brick may
+    /// hold material in the k-th of 64 equal segments of the grid's length. Always a
+    /// superset of the material (cuts only remove); cut() tightens the bricks it changed
+    /// (dirty) the next time it visits them, and skips the bricks whose bits miss a
+    /// primitive's range without reading their rays.
+    std::array<std::vector<std::uint64_t>, 3> brickBits_;
+    std::array<std::vector<std::uint8_t>, 3> brickDirty_;
+    std::array<int, 3> bricksAcross_{0, 0, 0};  ///< bricks along the first cross axis, per grid
 };
 
 /// Signed deviation of each vertex of `model` (stock frame, mm) from the simulated
