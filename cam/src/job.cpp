@@ -716,7 +716,8 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
     DexelStock rest = DexelStock::cylinder(plan.stock.diameter, ctx.L, params.restResolution);
     job.timings.rest += since(tRest);
 
-    const int total = static_cast<int>(sides.size()) + (params.endSetups ? 2 : 0);
+    // Sides, then the first end, the mold for it, the second end (seed A.3.5, Fig. A.22).
+    const int total = static_cast<int>(sides.size()) + (params.endSetups ? 3 : 0);
     std::vector<std::string> finishingWarnings;
     std::vector<char> reached(F, 0);  // faces some setup's finishing touches
 
@@ -726,10 +727,13 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         for (const auto& op : s.operations)
             if (std::none_of(h.tools.begin(), h.tools.end(), [&](const auto& t) { return t.tool == op.tool.id; }))
                 h.tools.push_back({op.tool.id, op.tool.name, op.tool.diameter});
-        h.stock = "cylinder D" + fmt(plan.stock.diameter) + " x " + fmt(ctx.L) + " mm, " + params.material;
+        h.stock = s.kind == Setup::Kind::Mold
+                      ? "block " + fmt(4 * halfW / 2, 0) + " x " + fmt(4 * halfW / 2, 0) + " mm, " + params.material + " or MDF"
+                      : "cylinder D" + fmt(plan.stock.diameter) + " x " + fmt(ctx.L) + " mm, " + params.material;
         h.zero = s.kind == Setup::Kind::Side
                      ? "X = 0 at the stock's left (chuck) face, Y = Z = 0 on the rotary axis, A = 0 at the stock's mark"
-                     : "X = Y = 0 on the stock's axis (centre of the end face), Z = 0 on the end face";
+                 : s.kind == Setup::Kind::Mold ? "X = Y = 0 at the mold block's centre, Z = 0 on its top face"
+                                               : "X = Y = 0 on the stock's axis (centre of the end face), Z = 0 on the end face";
         h.notes = s.mounting;
         gcode::ProgramBuilder b(h);
         b.comment(s.title);
@@ -876,23 +880,146 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
     }
     (void)tRough;
 
+    // The mold (seed A.3.5: "We generate a mold for the first one to secure and align the
+    // model to the machine during the fabrication of the second region"; Fig. A.22b): a
+    // pocket in a block, the negative of the part's lower surface as it stands for the
+    // second end. Seen from below in the second end's frame the part is a height field
+    // (the lowest model point per cell), so it can be lowered into the pocket; the pocket
+    // is that surface, lowered so the part sits moldDepth deep, with a seat clearance.
+    auto makeMold = [&](const Frame& secondFrame, bool secondTop, int index, core::Progress& sub) {
+        Setup m;
+        m.kind = Setup::Kind::Mold;
+        m.name = "mold";
+        m.title = "setup " + std::to_string(index) + " of " + std::to_string(total) + ": mold for the " +
+                  (secondTop ? "bottom" : "top") + " end, 3 axes";
+        const double seatClearance = params.radialAllowance + 0.1;  // surfaces left at the allowance fit too
+        const double firstSlab = secondTop ? ctx.xb : ctx.L - ctx.xt;
+        const double moldDepth = std::clamp(firstSlab + 2.0, 3.0, 15.0);
+        core::Mesh mirrored = transformed(ctx.stockModel, secondFrame);
+        for (auto& v : mirrored.vertices) v.z() = -v.z();
+        const DropCutter below(mirrored);
+        const Cutter point = flatCutter(1e-3);
+        std::vector<double> low = below.dropGrid(point, -halfW, -halfW, cell, endN, endN, -1e9);
+        double zmin = kInf;
+        for (double& z : low) {
+            z = z < -1e8 ? kInf : -z;  // lowest model point over the cell
+            zmin = std::min(zmin, z);
+        }
+        HeightGrid seat{-halfW, -halfW, cell, endN, endN, std::vector<double>(low.size(), 0.0)};
+        for (std::size_t i = 0; i < low.size(); ++i)
+            if (low[i] < kInf) seat.z[i] = std::min(0.0, low[i] - zmin - moldDepth + seatClearance);
+        // The mold's material top as a mesh (one vertex per cell) for the drop-cutter.
+        core::Mesh surface;
+        for (int j = 0; j < endN; ++j)
+            for (int i = 0; i < endN; ++i)
+                surface.addVertex({-halfW + i * cell, -halfW + j * cell, seat.z[static_cast<std::size_t>(j) * endN + i]});
+        for (int j = 0; j + 1 < endN; ++j)
+            for (int i = 0; i + 1 < endN; ++i) {
+                const auto a = static_cast<core::Index>(j * endN + i), b = a + 1, c = a + static_cast<core::Index>(endN), d = c + 1;
+                surface.addTriangle(a, b, d);
+                surface.addTriangle(a, d, c);
+            }
+        const DropCutter dc(surface);
+        const double side = 2 * halfW;
+        m.mounting = {"Clamp a block of " + params.material + " (or MDF) at least " + fmt(side, 0) + " x " + fmt(side, 0) + " x " +
+                          fmt(moldDepth + 8, 0) + " mm flat on the table.",
+                      "Zero X and Y at the block's centre and Z on its top face; keep the block clamped after this program: "
+                      "the next program uses the same X Y zero.",
+                      "The pocket holds the part " + fmt(moldDepth, 1) + " mm deep with " + fmt(seatClearance, 1) +
+                          " mm clearance."};
+        RoughingInput ri;
+        ri.stockTop = HeightGrid{-halfW, -halfW, cell, endN, endN, std::vector<double>(low.size(), 0.0)};
+        ri.floor = HeightGrid{-halfW, -halfW, cell, endN, endN, roughFloor(dc, -halfW, -halfW, endN, endN)};
+        for (double& z : ri.floor.z) z = std::min(z, 0.0);
+        ri.toolDiameter = rough.diameter;
+        ri.clearanceZ = params.clearance;
+        ri.fluteLength = 4 * ctx.Rs + ctx.L;
+        RoughingResult rr;
+        {
+            core::SubProgress rsub(sub, 0.0, 0.5);
+            rr = runRoughing(ri, ctx.roughing, rsub);
+        }
+        for (const auto& w : rr.warnings) m.warnings.push_back(w);
+        Operation ro;
+        ro.name = "roughing the pocket";
+        ro.tool = rough;
+        ro.rpm = ctx.roughRpm;
+        ro.feed = ctx.roughFeed;
+        ro.plungeFeed = ctx.roughPlunge;
+        ro.path = std::move(rr.path);
+        ro.stepover = ctx.roughing.stepover * rough.diameter;
+        // Finishing where the pocket is.
+        std::vector<std::uint32_t> faces;
+        for (std::size_t f = 0; f < surface.faceCount(); ++f) {
+            const auto idx = surface.face(f);
+            if (surface.vertices[idx[0]].z() < -1e-3 || surface.vertices[idx[1]].z() < -1e-3 || surface.vertices[idx[2]].z() < -1e-3)
+                faces.push_back(static_cast<std::uint32_t>(f));
+        }
+        double cov[3] = {0, 0, 0};
+        FinishingInput fi = finishingInput(&dc);
+        fi.region = faceMask(surface, faces, -halfW, -halfW, cell, endN, endN, params.overlap, -kInf, kInf, cov);
+        fi.stockTop = ri.stockTop;
+        {
+            HeightGrid left = ri.floor;
+            for (std::size_t i = 0; i < left.z.size(); ++i) left.z[i] = std::min(0.0, left.z[i] + ctx.roughing.stepdown);
+            fi.minTip = toolClearanceFloor(left, widerParts(finish));
+        }
+        fi.floorZ = -moldDepth - 1;
+        fi.wallDepth = std::max(params.overlap, cell);
+        fi.clearanceZ = params.clearance;
+        fi.covXX = cov[0];
+        fi.covXY = cov[1];
+        fi.covYY = cov[2];
+        FinishingResult fr;
+        {
+            core::SubProgress fsub(sub, 0.5, 1.0);
+            fr = runFinishing(fi, params.finishing, fsub);
+        }
+        job.dropSamples += fr.samples;
+        Operation fo;
+        fo.name = "finishing the pocket (raster " + fmt(fr.rasterAngleDeg, 0) + " deg, stepover " + fmt(fr.stepover, 3) + " mm)";
+        fo.tool = finish;
+        fo.rpm = ctx.finishRpm;
+        fo.feed = ctx.finishFeed;
+        fo.plungeFeed = ctx.finishPlunge;
+        fo.path = std::move(fr.path);
+        fo.stepover = fr.stepover;
+        m.operations.push_back(std::move(ro));
+        m.operations.push_back(std::move(fo));
+        m.moldDepth = moldDepth;  // m.frame stays the identity: the block is not the stock
+        return m;
+    };
+
     // End setups (seed A.3.5): 3-axis, after unclamping; the first stands on the other end's
     // slab, the second in the mold of the first.
     if (params.endSetups) {
         for (int e = 0; e < 2; ++e) {
             const bool topEnd = params.bottomFirst ? e == 1 : e == 0;
+            Frame endFrame;
+            if (topEnd) {
+                endFrame.rotation << 0, 1, 0, 0, 0, 1, 1, 0, 0;
+                endFrame.offset = Vec3(0, 0, -ctx.L);
+            } else {
+                endFrame.rotation << 0, 1, 0, 0, 0, -1, -1, 0, 0;
+                endFrame.offset = Vec3::Zero();
+            }
+            if (e == 1) {
+                core::SubProgress sub(progress, 0.08 + progressSpan * number, 0.08 + progressSpan * (number + 1));
+                ++number;
+                auto t0 = Clock::now();
+                Setup mold = makeMold(endFrame, topEnd, number, sub);
+                job.timings.roughing += since(t0);
+                auto tp = Clock::now();
+                buildProgram(mold, number);
+                job.timings.programs += since(tp);
+                job.setups.push_back(std::move(mold));
+            }
             core::SubProgress sub(progress, 0.08 + progressSpan * number, 0.08 + progressSpan * (number + 1));
             ++number;
             Setup s;
             s.kind = e == 0 ? Setup::Kind::EndFirst : Setup::Kind::EndSecond;
             s.name = topEnd ? "end-top" : "end-bottom";
-            if (topEnd) {
-                s.frame.rotation << 0, 1, 0, 0, 0, 1, 1, 0, 0;
-                s.frame.offset = Vec3(0, 0, -ctx.L);
-            } else {
-                s.frame.rotation << 0, 1, 0, 0, 0, -1, -1, 0, 0;
-                s.frame.offset = Vec3::Zero();
-            }
+            s.frame = endFrame;
             for (const auto& c : plan.charts)
                 if (c.kind == (topEnd ? JobPlan::ChartInfo::Kind::Top : JobPlan::ChartInfo::Kind::Bottom)) s.charts.push_back(c.id);
             std::string chartList;
@@ -906,10 +1033,10 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
                                   "axis vertical.",
                               "Zero X and Y on the stock's axis (centre of the end face), Z on the end face."};
             } else {
-                s.mounting = {"Mill the mold for the first end (not generated yet: use the first end's finished shape, "
-                              "or a block with a pocket of its profile), stand the part in it with the " +
-                                  std::string(topEnd ? "top" : "bottom") + " end up, and clamp the mold.",
-                              "Zero X and Y on the stock's axis (centre of the end face), Z on the end face."};
+                s.mounting = {"Stand the part in the mold of the previous program (its " + std::string(topEnd ? "bottom" : "top") +
+                                  " end in the pocket, the " + std::string(topEnd ? "top" : "bottom") +
+                                  " end up), the mold still clamped where it was milled.",
+                              "Keep X and Y zero at the mold's centre (the stock's axis); zero Z on the part's end face."};
             }
             s.mounting.push_back("The " + fmt(slabLen) + " mm of stock around this end is waste: this program removes it "
                                  "down to the part within the tool's reach; cut the remaining stubs free by hand.");

@@ -62,6 +62,7 @@ const char* kindName(Setup::Kind k)
     switch (k) {
     case Setup::Kind::Side: return "side";
     case Setup::Kind::EndFirst: return "end-first";
+    case Setup::Kind::Mold: return "mold";
     case Setup::Kind::EndSecond: return "end-second";
     }
     return "?";
@@ -91,6 +92,10 @@ std::string svgOf(const Setup& s, double stockLength, double stockRadius)
     if (side) {
         out += "<rect x=\"" + X(0) + "\" y=\"" + Y(stockRadius) + "\" width=\"" + num(stockLength * scale, 1) + "\" height=\"" +
                num(2 * stockRadius * scale, 1) + "\" fill=\"#e8e2d6\" stroke=\"#8a7f6a\"/>\n";
+    } else if (s.kind == Setup::Kind::Mold) {  // the block, as wide as the stock plus the cutter
+        out += "<rect x=\"" + X(-stockRadius - 5) + "\" y=\"" + Y(stockRadius + 5) + "\" width=\"" +
+               num((2 * stockRadius + 10) * scale, 1) + "\" height=\"" + num((2 * stockRadius + 10) * scale, 1) +
+               "\" fill=\"#e8e2d6\" stroke=\"#8a7f6a\"/>\n";
     } else {
         out += "<circle cx=\"" + X(0) + "\" cy=\"" + Y(0) + "\" r=\"" + num(stockRadius * scale, 1) +
                "\" fill=\"#e8e2d6\" stroke=\"#8a7f6a\"/>\n";

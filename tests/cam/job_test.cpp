@@ -116,7 +116,7 @@ std::vector<gcode::Move> readBack(const gcode::Program& program, gcode::Dialect 
 TEST(Job, BoxHasFourSidesAndTwoEnds)
 {
     const Job& job = boxJob();
-    ASSERT_EQ(job.setups.size(), 6u);
+    ASSERT_EQ(job.setups.size(), 7u);
     std::vector<double> angles;
     for (std::size_t i = 0; i < 4; ++i) {
         EXPECT_EQ(job.setups[i].kind, Setup::Kind::Side);
@@ -137,7 +137,8 @@ TEST(Job, BoxHasFourSidesAndTwoEnds)
     for (std::size_t i = 1; i < angles.size(); ++i) EXPECT_NEAR(angles[i] - angles[i - 1], 90.0, 1e-6);
     EXPECT_EQ(job.setups[4].kind, Setup::Kind::EndFirst);
     EXPECT_EQ(job.setups[4].name, "end-bottom");  // bottomFirst by default
-    EXPECT_EQ(job.setups[5].name, "end-top");
+    EXPECT_EQ(job.setups[5].kind, Setup::Kind::Mold);  // the mold holds the bottom for the top
+    EXPECT_EQ(job.setups[6].name, "end-top");
     for (const auto& s : job.setups) {
         ASSERT_EQ(s.operations.size(), 2u) << s.name;
         EXPECT_FALSE(s.operations[0].path.empty()) << s.name << " has no roughing";
@@ -156,6 +157,7 @@ TEST(Job, ProgramsReadBackSafely)
     const double clearZ = Rs + p.clearance;
     const double maxFeed = std::min(f.machine.x.maxFeed, f.machine.y.maxFeed);
     for (const auto& s : job.setups) {
+        if (s.kind == Setup::Kind::Mold) continue;  // cut in its own block (Job.MoldPocketIsTheBottomFace)
         const bool side = s.kind == Setup::Kind::Side;
         const double safe = side ? clearZ : p.clearance;
         const auto moves = readBack(s.program);
@@ -258,6 +260,33 @@ TEST(Job, FinishingReachesTheFaces)
     }
 }
 
+TEST(Job, MoldPocketIsTheBottomFace)
+{
+    // The part stands on its bottom face (12 x 10 mm) in the pocket: a rectangle grown by
+    // the seat clearance, moldDepth deep less the clearance, flat-bottomed.
+    const cam::Setup& m = boxJob().setups[5];
+    ASSERT_EQ(m.kind, Setup::Kind::Mold);
+    const JobParams p = fastParams();
+    const double clearance = p.radialAllowance + 0.1, floor = -m.moldDepth + clearance;
+    const Vec3 u = referencePerpendicular(Vec3::UnitZ());
+    const double hx = std::abs(u.x()) > 0.5 ? kHalfX : kHalfY, hy = std::abs(u.x()) > 0.5 ? kHalfY : kHalfX;
+    const double cell = p.gridCell;
+    double finMin = 1e9;
+    for (const auto& m2 : m.operations[1].path.moves)
+        if (m2.kind == MoveKind::Cut) finMin = std::min(finMin, m2.to.z());
+    EXPECT_NEAR(finMin, floor, 1e-6) << "the finishing reaches the pocket floor";
+    const double R = m.operations[0].tool.diameter / 2;
+    for (const auto& mv : m.operations[0].path.moves) {
+        if (mv.kind == MoveKind::Rapid || mv.to.z() > -0.01) continue;
+        EXPECT_GE(mv.to.z(), floor - 1e-6);
+        // The flat's edge stays in the pocket (to within the 0.5 mm grid).
+        EXPECT_LE(std::abs(mv.to.x()) + R, hx + clearance + cell + 1e-6) << mv.to.transpose();
+        EXPECT_LE(std::abs(mv.to.y()) + R, hy + clearance + cell + 1e-6) << mv.to.transpose();
+    }
+    EXPECT_GE(m.moldDepth, 3.0);
+    EXPECT_NE(m.program.header.zero.find("block"), std::string::npos);
+}
+
 TEST(Job, Deterministic)
 {
     Fixture f;
@@ -279,7 +308,8 @@ TEST(Job, WritesTheFolder)
     std::ofstream(dir / "09-stale.tap") << "old";
     writeJob(boxJob(), boxPlan(), fastParams(), gcode::Dialect::Uccnc, f.machine, dir);
     EXPECT_TRUE(std::filesystem::exists(dir / ("01-" + boxJob().setups[0].name + ".tap")));
-    EXPECT_TRUE(std::filesystem::exists(dir / "06-end-top.tap"));
+    EXPECT_TRUE(std::filesystem::exists(dir / "06-mold.tap"));
+    EXPECT_TRUE(std::filesystem::exists(dir / "07-end-top.tap"));
     EXPECT_TRUE(std::filesystem::exists(dir / "job.json"));
     EXPECT_TRUE(std::filesystem::exists(dir / "setup-sheet.html"));
     EXPECT_FALSE(std::filesystem::exists(dir / "09-stale.tap"));

@@ -20,6 +20,9 @@
 // (seed Fig. A.3a): their faces extruded along the axis to the stock's end faces are kept
 // out of every side setup's reach.
 //
+// Between the ends, a mold: a pocket in a block that holds the part by its first end while
+// the second is milled (seed A.3.5, Fig. A.22).
+//
 // Each setup: roughing (z-level clearing of the material left by the previous setups,
 // roughing.hpp) with the flat cutter, then finishing (raster per chart, finishing.hpp)
 // with the ball or bull cutter. The material left by the previous setups is the tri-dexel
@@ -118,7 +121,7 @@ struct Operation {
 };
 
 struct Setup {
-    enum class Kind { Side, EndFirst, EndSecond } kind = Kind::Side;
+    enum class Kind { Side, EndFirst, Mold, EndSecond } kind = Kind::Side;
     std::string name;                 ///< file stem part: "side-a090", "end-bottom"
     std::string title;                ///< "setup 2 of 6: A = 90 deg, charts 3, 5"
     double aDeg = 0;                  ///< A index (side setups), degrees in [0, 360)
@@ -128,6 +131,10 @@ struct Setup {
     gcode::Program program;           ///< neutral program (header estimate filled in)
     double estimatedSeconds = 0;      ///< motion planner estimate
     double unreachableArea = 0;       ///< mm^2 of the setup's chart faces the cutter cannot touch
+    /// Mold only: how deep the part sits in the pocket, mm. Its program's work frame is the
+    /// block (X Y = 0 at the centre, Z = 0 on the top face), which is not the stock: `frame`
+    /// is the identity, and simulations of the stock skip this program.
+    double moldDepth = 0;
     std::vector<std::string> mounting;  ///< how to clamp and zero, for the sheet and header
     std::vector<std::string> warnings;
 };
