@@ -17,6 +17,12 @@ xvfb-run -a -s "-screen 0 1600x1000x24" "$fresa" gui --open "$model" --screensho
 # The whole job from that plan: every setup's roughing and finishing, one UCCNC program per
 # setup for the Stepcraft 2840, the setup sheet and job.json.
 "$fresa" job "$out/plan" --model "$model" -o "$out/job"
+# Proof before the machine runs it: every program simulated on one stock and compared with
+# the model (0.1 mm cells here to keep the demo short; the default is 0.05 mm). Exit 3 means
+# the job does not meet the tolerance: the report says where and why.
+status=0
+"$fresa" verify "$out/job" --resolution 0.1 || status=$?
+if [ "$status" -ne 0 ] && [ "$status" -ne 3 ]; then exit "$status"; fi
 
 echo
 echo "Outputs:"
@@ -24,3 +30,4 @@ echo "  check report: $out/info.txt"
 echo "  rendering:    $out/figurine.png"
 echo "  plan:         $out/plan/plan.json (segmentation.ply, timings.json beside it)"
 echo "  job:          $out/job/setup-sheet.html, $out/job/job.json, $out/job/NN-<setup>.tap"
+echo "  verification: $out/job/verify/report.html (verify.json, simulated.stl beside it)"

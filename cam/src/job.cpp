@@ -221,8 +221,8 @@ struct SetupPlan {
 
 /// Rest material top per grid cell in a setup's work frame: the first tri-dexel material
 /// met going down each column (step `step`, refined by bisection to step / 64). Material
-/// thinner than `step` along the column can be missed at its very top: callers pass twice
-/// the tri-dexel cell and keep their links a clearance (1 mm by default) above the result.
+/// thinner than `step` along the column can be missed at its very top: callers pass the
+/// tri-dexel cell itself (a coarser march missed slivers that a rapid then met).
 HeightGrid restTop(const DexelStock& stock, const Frame& frame, double x0, double y0, double cell, int nx, int ny,
                    double zHigh, double zLow, double step)
 {
@@ -790,7 +790,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         // Roughing: the rest material top and the floor of the flat cutter with the allowance.
         sub.report(0.0, "rest stock");
         auto t0 = Clock::now();
-        const HeightGrid top = restTop(rest, sp.frame, 0.0, -halfW, cell, sideNx, sideNy, ctx.Rs + 0.5, -ctx.Rs, 2 * params.restResolution);
+        const HeightGrid top = restTop(rest, sp.frame, 0.0, -halfW, cell, sideNx, sideNy, ctx.Rs + 0.5, -ctx.Rs, params.restResolution);
         job.timings.rest += since(t0);
         t0 = Clock::now();
         RoughingInput ri;
@@ -832,7 +832,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
                 if ((i & 1023) == 0) sub.check();
             }
         }
-        const HeightGrid topAfter = restTop(rest, sp.frame, 0.0, -halfW, cell, sideNx, sideNy, ctx.Rs + 0.5, -ctx.Rs, 2 * params.restResolution);
+        const HeightGrid topAfter = restTop(rest, sp.frame, 0.0, -halfW, cell, sideNx, sideNy, ctx.Rs + 0.5, -ctx.Rs, params.restResolution);
         job.timings.rest += since(t0);
         // After the roughing: the walls it leaves are what its holder could meet.
         if (auto w = holderCheck(ro.path, topAfter, rough, "roughing"); !w.empty()) s.warnings.push_back(w);
@@ -1048,7 +1048,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
             const core::Mesh work = transformed(keep, s.frame);
             const DropCutter dc(work);
             auto t0 = Clock::now();
-            const HeightGrid top = restTop(rest, s.frame, -halfW, -halfW, cell, endN, endN, 0.5, -ctx.L, 2 * params.restResolution);
+            const HeightGrid top = restTop(rest, s.frame, -halfW, -halfW, cell, endN, endN, 0.5, -ctx.L, params.restResolution);
             job.timings.rest += since(t0);
             t0 = Clock::now();
             RoughingInput ri;
