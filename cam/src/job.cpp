@@ -129,6 +129,41 @@ void addCylinder(core::Mesh& m, double x0, double x1, double radius, int segment
     }
 }
 
+/// The faces of the charts of `kind` extruded along X to the plane x = `to`: the faces,
+/// their copies on the plane, and a wall along every edge of the region's border. A
+/// triangle soup: the drop-cutter needs only the surfaces.
+void addPrism(core::Mesh& out, const core::Mesh& m, const std::vector<int>& faceChart,
+              const std::vector<JobPlan::ChartInfo>& charts, JobPlan::ChartInfo::Kind kind, double to)
+{
+    std::map<std::pair<core::Index, core::Index>, int> edges;
+    std::vector<std::size_t> faces;
+    for (std::size_t f = 0; f < m.faceCount(); ++f) {
+        if (charts[static_cast<std::size_t>(faceChart[f])].kind != kind) continue;
+        faces.push_back(f);
+        const auto idx = m.face(f);
+        for (std::size_t k = 0; k < idx.size(); ++k) {
+            const core::Index a = idx[k], b = idx[(k + 1) % idx.size()];
+            ++edges[{std::min(a, b), std::max(a, b)}];
+        }
+    }
+    auto add = [&](const core::Vec3& p) { return out.addVertex(p); };
+    auto flat = [&](core::Vec3 p) { p.x() = to; return p; };
+    for (std::size_t f : faces) {
+        const auto idx = m.face(f);
+        for (std::size_t k = 1; k + 1 < idx.size(); ++k) {
+            const core::Vec3 &a = m.vertices[idx[0]], &b = m.vertices[idx[k]], &c = m.vertices[idx[k + 1]];
+            out.addTriangle(add(flat(a)), add(flat(b)), add(flat(c)));
+        }
+    }
+    for (const auto& [e, count] : edges) {
+        if (count != 1) continue;  // inside the region
+        const core::Vec3 &a = m.vertices[e.first], &b = m.vertices[e.second];
+        const core::Index i = add(a), j = add(b), k = add(flat(b)), l = add(flat(a));
+        out.addTriangle(i, j, k);
+        out.addTriangle(i, k, l);
+    }
+}
+
 core::Mesh transformed(const core::Mesh& m, const Frame& f)
 {
     core::Mesh out = m;
@@ -366,17 +401,57 @@ void holderAwareFloor(HeightGrid& floor, const HeightGrid& top, const machine::T
     }
 }
 
-/// Appends a toolpath to the program: rapids as G0, cuts and links at `feed`, ramps at `plunge`.
-void emitPath(gcode::ProgramBuilder& b, const Toolpath& path, double feed, double plunge)
+/// Appends a toolpath to the program: rapids as G0, cuts and links at `feed`, ramps at
+/// `plunge`. No rapid may meet material (issue 4, "Links and safety"): against `before`
+/// (the material before the operation, an upper bound of what is there), dilated by the
+/// cutter radius plus a margin, a rapid that goes down is a rapid only to 1 mm above the
+/// material under it and a plunge-feed move below; any other rapid that would pass through
+/// material is fed instead.
+void emitPath(gcode::ProgramBuilder& b, const Toolpath& path, double feed, double plunge, const HeightGrid& before,
+              double cutterRadius)
 {
+    const HeightGrid top = before.nx > 0 ? maxFilter(before, cutterRadius + before.cell) : HeightGrid{};
+    auto topAt = [&](double x, double y) {
+        if (top.nx <= 0) return -kInf;
+        const int i = static_cast<int>(std::floor((x - top.x0) / top.cell + 0.5));
+        const int j = static_cast<int>(std::floor((y - top.y0) / top.cell + 0.5));
+        if (i < 0 || j < 0 || i >= top.nx || j >= top.ny) return -kInf;
+        return top.z[static_cast<std::size_t>(j) * top.nx + i];
+    };
+    Vec3 cur = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
     for (const ToolpathMove& m : path.moves) {
         const gcode::AxisTargets t{m.to.x(), m.to.y(), m.to.z(), std::nullopt};
         switch (m.kind) {
-        case MoveKind::Rapid: b.rapid(t); break;
+        case MoveKind::Rapid: {
+            if (!cur.allFinite() || top.nx <= 0) {
+                b.rapid(t);
+                break;
+            }
+            const double xy = (m.to - cur).head<2>().norm();
+            if (xy < 1e-9 && m.to.z() < cur.z()) {  // straight down
+                const double safe = topAt(m.to.x(), m.to.y()) + 1.0;
+                if (m.to.z() >= safe) b.rapid(t);
+                else {
+                    if (cur.z() > safe) b.rapid({std::nullopt, std::nullopt, safe, std::nullopt});
+                    b.feed(t, plunge);
+                }
+                break;
+            }
+            bool clear = true;
+            const int n = std::max(1, static_cast<int>(std::ceil((m.to - cur).norm() / top.cell)));
+            for (int k = 0; k <= n && clear; ++k) {
+                const Vec3 p = cur + (m.to - cur) * (double(k) / n);
+                clear = p.z() > topAt(p.x(), p.y()) + 0.5;
+            }
+            if (clear) b.rapid(t);
+            else b.feed(t, feed);
+            break;
+        }
         case MoveKind::Cut:
         case MoveKind::Link: b.feed(t, feed); break;
         case MoveKind::Ramp: b.feed(t, plunge); break;
         }
+        cur = m.to;
     }
 }
 
@@ -597,10 +672,15 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
     }
     progress.report(0.02, "job setups");
 
-    // Keep-out mesh for the side setups: the model and the two clamped slabs.
+    // Keep-out mesh for the side setups: the model, the stock beyond its ends (where the
+    // chuck and the tail-stock hold it), and the material over the top and bottom regions
+    // between them (each region's faces extruded along the axis to the model's end): the
+    // ends are milled after unclamping and hold the part meanwhile (seed A.3.2, Fig. A.3a).
     core::Mesh keepSides = ctx.stockModel;
-    addCylinder(keepSides, -1.0, ctx.xb, slabRadius, 96);
-    addCylinder(keepSides, ctx.xt, ctx.L + 1.0, slabRadius, 96);
+    addCylinder(keepSides, -1.0, xMinModel, slabRadius, 96);
+    addCylinder(keepSides, xMaxModel, ctx.L + 1.0, slabRadius, 96);
+    addPrism(keepSides, ctx.stockModel, plan.faceChart, plan.charts, JobPlan::ChartInfo::Kind::Bottom, xMinModel);
+    addPrism(keepSides, ctx.stockModel, plan.faceChart, plan.charts, JobPlan::ChartInfo::Kind::Top, xMaxModel);
 
     // Grids (work frame). Sides: x over the stock, y across it; ends: the end face.
     const double cell = params.gridCell;
@@ -661,7 +741,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         for (auto f : sides[k].faces)
             if ((sides[k].frame.rotation * ctx.normal[f]).z() > 0.0) up.push_back(f);
         double cov[3] = {0, 0, 0};
-        sideMasks[k] = faceMask(workModel, up, 0.0, -halfW, cell, sideNx, sideNy, params.overlap, ctx.xb + Rb + cell, ctx.xt - Rb - cell, cov);
+        sideMasks[k] = faceMask(workModel, up, 0.0, -halfW, cell, sideNx, sideNy, params.overlap, xMinModel + Rb + cell, xMaxModel - Rb - cell, cov);
         sideCov[k] = {cov[0], cov[1], cov[2]};
     }
     auto reachable = [&](std::size_t setup, std::uint32_t f) {
@@ -751,7 +831,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
             b.rapid({std::nullopt, std::nullopt, safe, std::nullopt});
             // A turns only at the clearance radius (issue 4, "Links and safety").
             if (s.kind == Setup::Kind::Side) b.rapid({std::nullopt, std::nullopt, std::nullopt, s.aDeg});
-            emitPath(b, op.path, op.feed, op.plungeFeed);
+            emitPath(b, op.path, op.feed, op.plungeFeed, op.stockBefore, op.tool.diameter / 2);
             b.rapid({std::nullopt, std::nullopt, safe, std::nullopt});
         }
         b.end(safe);
@@ -818,6 +898,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         ro.path = std::move(rr.path);
         ro.stepover = ctx.roughing.stepover * rough.diameter;
         ro.notes = rr.warnings;
+        ro.stockBefore = top;
         for (const auto& w : rr.warnings) s.warnings.push_back(w);
         job.timings.roughing += since(t0);
 
@@ -864,6 +945,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         fo.plungeFeed = ctx.finishPlunge;
         fo.path = std::move(fr.path);
         fo.stepover = fr.stepover;
+        fo.stockBefore = topAfter;
         job.timings.finishing += since(t0);
         if (auto w = holderCheck(fo.path, topAfter, finish, "finishing"); !w.empty()) s.warnings.push_back(w);
 
@@ -948,6 +1030,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         ro.plungeFeed = ctx.roughPlunge;
         ro.path = std::move(rr.path);
         ro.stepover = ctx.roughing.stepover * rough.diameter;
+        ro.stockBefore = ri.stockTop;
         // Finishing where the pocket is.
         std::vector<std::uint32_t> faces;
         for (std::size_t f = 0; f < surface.faceCount(); ++f) {
@@ -984,6 +1067,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         fo.plungeFeed = ctx.finishPlunge;
         fo.path = std::move(fr.path);
         fo.stepover = fr.stepover;
+        fo.stockBefore = ri.stockTop;
         m.operations.push_back(std::move(ro));
         m.operations.push_back(std::move(fo));
         m.moldDepth = moldDepth;  // m.frame stays the identity: the block is not the stock
@@ -1076,6 +1160,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
             ro.plungeFeed = ctx.roughPlunge;
             ro.path = std::move(rr.path);
             ro.stepover = ctx.roughing.stepover * rough.diameter;
+            ro.stockBefore = top;
             job.timings.roughing += since(t0);
 
             // Finishing: every face in this end's slab (or of its chart) that looks at the tool.
@@ -1121,6 +1206,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
             fo.plungeFeed = ctx.finishPlunge;
             fo.path = std::move(fr.path);
             fo.stepover = fr.stepover;
+            fo.stockBefore = top;  // the end's roughing is not simulated: the material before it bounds the rest
             job.timings.finishing += since(t0);
             // (The end setups' holder check against the stock is not done yet: the rest
             // simulation follows the side setups only.)

@@ -118,6 +118,9 @@ struct Operation {
     Toolpath path;                    ///< work coordinates of the setup
     double stepover = 0;              ///< mm
     std::vector<std::string> notes;
+    /// The material before the operation, top per cell of the setup's grid (work frame; an
+    /// upper bound of what is there): the program keeps its rapids out of it.
+    HeightGrid stockBefore;
 };
 
 struct Setup {
