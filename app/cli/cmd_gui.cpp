@@ -15,6 +15,8 @@ struct GuiParams {
     std::string workspace;
     bool run = false;
     std::string planSet;  ///< repeatable; read from the parsed flags in order
+    std::string jobSet;   ///< repeatable, like planSet
+    int setup = 0;
 };
 
 const core::ParamTable<GuiParams>& guiTable()
@@ -23,9 +25,13 @@ const core::ParamTable<GuiParams>& guiTable()
         {"open", &GuiParams::open, "model file to open"},
         {"screenshot", &GuiParams::screenshot, "render the window to this PNG file and exit"},
         {"size", &GuiParams::size, "window size in pixels, WIDTHxHEIGHT"},
-        {"workspace", &GuiParams::workspace, "workspace to show", {"", "model", "plan"}},
-        {"run", &GuiParams::run, "run the workspace's main action (plan) and wait for it"},
+        {"workspace", &GuiParams::workspace, "workspace to show", {"", "model", "plan", "toolpaths"}},
+        {"run", &GuiParams::run,
+         "run the workspace's main action and wait for it (plan; toolpaths: the plan, then the toolpaths)"},
         {"plan-set", &GuiParams::planSet, "NAME=VALUE: a plan parameter for --run (repeatable)"},
+        {"job-set", &GuiParams::jobSet, "NAME=VALUE: a job parameter for --run in the toolpaths workspace (repeatable)"},
+        {"setup", &GuiParams::setup, "", 0, 999,
+         "with --workspace toolpaths --run: the setup (1-based) shown for the screenshot; 0 the first"},
     };
     return t;
 }
@@ -52,11 +58,14 @@ int runGuiCommand(const std::vector<std::string>& words, const GuiLauncher& gui)
     options.screenshot = p.screenshot;
     options.workspace = p.workspace;
     options.runPlan = p.run;
+    options.setup = p.setup;
     for (const auto& [name, value] : args.flags) {
-        if (name != "plan-set") continue;
+        if (name != "plan-set" && name != "job-set") continue;
         const auto eq = value.find('=');
-        if (eq == std::string::npos || eq == 0) throw core::UsageError("--plan-set: expected NAME=VALUE, got '" + value + "'");
-        options.planOverrides.emplace_back(value.substr(0, eq), value.substr(eq + 1));
+        if (eq == std::string::npos || eq == 0)
+            throw core::UsageError("--" + name + ": expected NAME=VALUE, got '" + value + "'");
+        (name == "plan-set" ? options.planOverrides : options.jobOverrides)
+            .emplace_back(value.substr(0, eq), value.substr(eq + 1));
     }
     int w = 0, h = 0;
     char x = 0;

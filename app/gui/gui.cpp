@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "gui/gui.hpp"
 
+#include "gui/job_panel.hpp"
 #include "gui/main_window.hpp"
 #include "gui/model_view.hpp"
 #include "gui/plan_panel.hpp"
@@ -55,9 +56,21 @@ std::string applyOptions(MainWindow& window, const GuiOptions& options)
     MainWindow::Workspace workspace = options.runPlan ? MainWindow::Workspace::Plan : MainWindow::Workspace::Model;
     if (options.workspace == "model") workspace = MainWindow::Workspace::Model;
     else if (options.workspace == "plan") workspace = MainWindow::Workspace::Plan;
+    else if (options.workspace == "toolpaths") workspace = MainWindow::Workspace::Toolpaths;
     else if (!options.workspace.empty())
-        return "--workspace: '" + options.workspace + "' is not one of model, plan";
+        return "--workspace: '" + options.workspace + "' is not one of model, plan, toolpaths";
     if (options.runPlan && options.openFile.empty()) return "--run needs a model to open (--open FILE)";
+    if (options.setup < 0) return "--setup: expected a setup number from 1";
+    if (options.setup > 0 && !(options.runPlan && workspace == MainWindow::Workspace::Toolpaths))
+        return "--setup needs --workspace toolpaths --run";
+    for (const auto& [name, value] : options.jobOverrides) {
+        try {
+            if (!window.jobPanel()->setValue(name, value))
+                return "--job-set: '" + name + "' is not a job parameter (see fresa job --help)";
+        } catch (const core::Error& e) {
+            return std::string("--job-set: ") + e.what();
+        }
+    }
     for (const auto& [name, value] : options.planOverrides) {
         try {
             if (!window.planPanel()->setValue(name, value))
@@ -68,6 +81,11 @@ std::string applyOptions(MainWindow& window, const GuiOptions& options)
     }
     window.setWorkspace(workspace);
     return {};
+}
+
+bool runsToolpaths(const GuiOptions& options)
+{
+    return options.runPlan && options.workspace == "toolpaths";
 }
 
 /// Screenshot mode: show the window at the requested size, load the model (and plan it
@@ -97,10 +115,31 @@ int runScreenshot(QApplication& app, const GuiOptions& options)
         });
     };
     QObject::connect(&window, &MainWindow::modelShown, &window, [&](const QString&) {
-        if (options.runPlan) window.startPlan();
+        if (runsToolpaths(options)) window.startJob();
+        else if (options.runPlan) window.startPlan();
         else capture();
     });
-    QObject::connect(&window, &MainWindow::planShown, &window, [&] { capture(); });
+    QObject::connect(&window, &MainWindow::planShown, &window, [&] {
+        if (!runsToolpaths(options)) capture();
+    });
+    QObject::connect(&window, &MainWindow::jobShown, &window, [&] {
+        if (options.setup > 0 && !window.jobPanel()->selectSetup(options.setup - 1)) {
+            std::fprintf(stderr, "fresa: --setup %d: the job has %d setups\n", options.setup,
+                         window.jobPanel()->setupCount());
+            exitCode = 2;
+            app.exit(2);
+            return;
+        }
+        capture();
+    });
+    const auto jobFailed = [&](const QString& message) {
+        std::fprintf(stderr, "fresa: %s: cannot make the toolpaths: %s\n", options.openFile.c_str(),
+                     message.toStdString().c_str());
+        exitCode = 1;
+        app.exit(1);
+    };
+    QObject::connect(&window, &MainWindow::jobFailed, &window, jobFailed);
+    QObject::connect(&window, &MainWindow::jobCancelled, &window, [jobFailed] { jobFailed(QStringLiteral("cancelled")); });
     const auto planFailed = [&](const QString& message) {
         std::fprintf(stderr, "fresa: %s: cannot plan: %s\n", options.openFile.c_str(), message.toStdString().c_str());
         exitCode = 1;
@@ -144,12 +183,15 @@ int runGui(int argc, char** argv, const GuiOptions& options)
         return 2;
     }
     if (options.runPlan) {
-        // Plan the model given at start once it is on screen (not the ones opened later).
+        // Plan the model given at start once it is on screen (not the ones opened later);
+        // in the toolpaths workspace, make its toolpaths too.
         auto pending = std::make_shared<bool>(true);
-        QObject::connect(&window, &MainWindow::modelShown, &window, [&window, pending](const QString&) {
+        const bool toolpaths = runsToolpaths(options);
+        QObject::connect(&window, &MainWindow::modelShown, &window, [&window, pending, toolpaths](const QString&) {
             if (!*pending) return;
             *pending = false;
-            window.startPlan();
+            if (toolpaths) window.startJob();
+            else window.startPlan();
         });
     }
     if (!options.openFile.empty()) window.openFile(QString::fromStdString(options.openFile));

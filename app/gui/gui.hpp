@@ -13,18 +13,27 @@ struct GuiOptions {
     std::string screenshot;   ///< if set: render the window, save this PNG, exit
     int width = 1400;         ///< window size in pixels
     int height = 900;
-    /// Workspace shown at start: "" or "model" (the mesh check), "plan". Another name
-    /// makes runGui print an error and return 2.
+    /// Workspace shown at start: "" or "model" (the mesh check), "plan", "toolpaths".
+    /// Another name makes runGui print an error and return 2.
     std::string workspace;
     /// After the model is open, run the plan (with the Plan panel's defaults plus
     /// `planOverrides`) and wait for it; in screenshot mode the screenshot is taken once
-    /// the plan is shown. Implies workspace "plan" when `workspace` is empty. Needs
-    /// `openFile` (runGui returns 2 otherwise); a plan that fails gives exit code 1.
+    /// the plan is shown. Implies workspace "plan" when `workspace` is empty. With
+    /// workspace "toolpaths": the plan, then the toolpaths (the Toolpaths panel's defaults
+    /// plus `jobOverrides`), and the screenshot once they are shown. Needs `openFile`
+    /// (runGui returns 2 otherwise); a plan or job that fails gives exit code 1.
     bool runPlan = false;
     /// Plan parameters as (flag name, value text), e.g. {"axis-candidates", "100"}, applied
     /// to the Plan panel in order before the run; an unknown name or bad value makes runGui
     /// print the error and return 2.
     std::vector<std::pair<std::string, std::string>> planOverrides;
+    /// Job parameters as (flag name, value text), e.g. {"grid-cell", "0.5"}, applied to the
+    /// Toolpaths panel like planOverrides (cam::jobParameterInfos names); errors return 2.
+    std::vector<std::pair<std::string, std::string>> jobOverrides;
+    /// With --run in the toolpaths workspace: the setup (1-based, as in the programs'
+    /// NN- prefix) the view shows for the screenshot; 0: the first. A number beyond the
+    /// job's setups prints an error and gives exit code 2.
+    int setup = 0;
 };
 
 /// Runs the Qt application. Returns the process exit code (0 ok, 1 bad input such as an

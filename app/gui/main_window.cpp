@@ -4,6 +4,7 @@
 #include "cli/cli.hpp"
 
 #include "gui/check_panel.hpp"
+#include "gui/job_panel.hpp"
 #include "gui/model_view.hpp"
 #include "gui/plan_panel.hpp"
 #include "gui/progress_widget.hpp"
@@ -28,6 +29,8 @@
 #include <QUrl>
 
 #include "fresa/core/error.hpp"
+#include "fresa/machine/profile.hpp"
+#include "fresa/machine/tool_library.hpp"
 
 namespace fresa::app {
 namespace {
@@ -46,6 +49,17 @@ QString firstDroppedMesh(const QMimeData* mime)
     return {};
 }
 
+/// machine::resourcesDir(), or "" with the reason in `error`.
+std::filesystem::path findResources(std::string& error)
+{
+    try {
+        return machine::resourcesDir();
+    } catch (const core::Error& e) {
+        error = e.what();
+        return {};
+    }
+}
+
 } // namespace
 
 const QStringList& MainWindow::meshSuffixes()
@@ -58,7 +72,8 @@ const QStringList& MainWindow::meshSuffixes()
 MainWindow::MainWindow(bool interactive, QWidget* parent)
     : QMainWindow(parent), interactive_(interactive), view_(new ModelView(this)), panel_(new CheckPanel(this)),
       dock_(new QDockWidget(tr("Mesh check"), this)), planPanel_(new PlanPanel(this)),
-      planDock_(new QDockWidget(tr("Plan"), this)), progress_(new ProgressWidget(this)), statusFile_(new QLabel(this))
+      planDock_(new QDockWidget(tr("Plan"), this)), jobPanel_(new JobPanel(findResources(resourcesError_), this)),
+      jobDock_(new QDockWidget(tr("Toolpaths"), this)), progress_(new ProgressWidget(this)), statusFile_(new QLabel(this))
 {
     setWindowTitle(QStringLiteral("Fresa"));
     setCentralWidget(view_);
@@ -77,6 +92,12 @@ MainWindow::MainWindow(bool interactive, QWidget* parent)
     addDockWidget(Qt::RightDockWidgetArea, planDock_);
     planDock_->setMinimumWidth(300);
     tabifyDockWidget(dock_, planDock_);
+    jobDock_->setObjectName(QStringLiteral("toolpathsDock"));
+    jobDock_->setWidget(jobPanel_);
+    jobDock_->setAllowedAreas(Qt::LeftDockWidgetArea | Qt::RightDockWidgetArea);
+    addDockWidget(Qt::RightDockWidgetArea, jobDock_);
+    jobDock_->setMinimumWidth(300);
+    tabifyDockWidget(planDock_, jobDock_);
     dock_->raise();
     // The raised dock is the workspace: its scene is the one the 3D view draws.
     connect(dock_, &QDockWidget::visibilityChanged, this, [this](bool visible) {
@@ -85,7 +106,16 @@ MainWindow::MainWindow(bool interactive, QWidget* parent)
     connect(planDock_, &QDockWidget::visibilityChanged, this, [this](bool visible) {
         if (visible) view_->setScene(ModelView::Scene::Plan);
     });
+    connect(jobDock_, &QDockWidget::visibilityChanged, this, [this](bool visible) {
+        if (visible) view_->setScene(ModelView::Scene::Toolpaths);
+    });
     connect(planPanel_, &PlanPanel::planRequested, this, &MainWindow::startPlan);
+    connect(jobPanel_, &JobPanel::jobRequested, this, &MainWindow::startJob);
+    connect(jobPanel_, &JobPanel::exportRequested, this, &MainWindow::showExportDialog);
+    connect(jobPanel_, &JobPanel::setupSelected, view_, &ModelView::showSetup);
+    connect(&jobWorker_, &JobWorker::finished, this, &MainWindow::onJobFinished);
+    connect(&jobWorker_, &JobWorker::failed, this, &MainWindow::onJobFailed);
+    connect(&jobWorker_, &JobWorker::cancelled, this, &MainWindow::onJobCancelled);
     connect(planPanel_, &PlanPanel::colouringChanged, view_, &ModelView::setSaliencyColouring);
     connect(&planWorker_, &PlanWorker::finished, this, &MainWindow::onPlanFinished);
     connect(&planWorker_, &PlanWorker::failed, this, &MainWindow::onPlanFailed);
@@ -121,6 +151,10 @@ void MainWindow::createActions()
     recentMenu_ = file->addMenu(tr("Open &Recent"));
     connect(recentMenu_, &QMenu::aboutToShow, this, &MainWindow::rebuildRecentMenu);
     rebuildRecentMenu();
+    file->addSeparator();
+    exportAction_ = file->addAction(tr("&Export Job Folder…"), this, &MainWindow::showExportDialog);
+    exportAction_->setShortcut(QKeySequence(QStringLiteral("Ctrl+Shift+E")));
+    exportAction_->setEnabled(false);
     file->addSeparator();
     QAction* quit = file->addAction(tr("&Quit"), this, &QWidget::close);
     quit->setShortcut(QKeySequence::Quit);
@@ -175,6 +209,7 @@ void MainWindow::createActions()
     view->addSeparator();
     view->addAction(dock_->toggleViewAction());
     view->addAction(planDock_->toggleViewAction());
+    view->addAction(jobDock_->toggleViewAction());
 
     QMenu* help = menuBar()->addMenu(tr("&Help"));
     help->addAction(tr("&About Fresa"), this, &MainWindow::showAbout);
@@ -201,6 +236,11 @@ void MainWindow::openFile(const QString& path)
     if (planWorker_.busy()) {
         planWorker_.invalidate();
         planPanel_->setState(model_ != nullptr, false);
+    }
+    if (jobWorker_.busy() || pendingJob_) {
+        jobWorker_.invalidate();
+        pendingJob_ = false;
+        updateJobPanel();
     }
     auto progress = loader_.load(absolute);
     progress_->track(std::move(progress), tr("Loading %1").arg(QFileInfo(absolute).fileName()));
@@ -243,10 +283,12 @@ void MainWindow::onCancelled(const QString& path)
 
 void MainWindow::setWorkspace(Workspace workspace)
 {
-    QDockWidget* dock = workspace == Workspace::Plan ? planDock_ : dock_;
+    QDockWidget* dock = workspace == Workspace::Plan ? planDock_ : workspace == Workspace::Toolpaths ? jobDock_ : dock_;
     dock->show();
     dock->raise();
-    view_->setScene(workspace == Workspace::Plan ? ModelView::Scene::Plan : ModelView::Scene::Model);
+    view_->setScene(workspace == Workspace::Plan        ? ModelView::Scene::Plan
+                    : workspace == Workspace::Toolpaths ? ModelView::Scene::Toolpaths
+                                                        : ModelView::Scene::Model);
 }
 
 void MainWindow::dropPlan()
@@ -256,6 +298,8 @@ void MainWindow::dropPlan()
     view_->clearPlan();
     planPanel_->clearOutcome();
     planPanel_->setState(model_ != nullptr, false);
+    pendingJob_ = false;
+    dropJob();
 }
 
 void MainWindow::startPlan()
@@ -275,6 +319,7 @@ void MainWindow::startPlan()
     auto progress = planWorker_.run(std::move(mesh), modelId_, params);
     progress_->track(std::move(progress), tr("Planning %1").arg(QFileInfo(model_->path).fileName()));
     planPanel_->setState(true, true);
+    updateJobPanel();
     statusBar()->clearMessage();
 }
 
@@ -282,8 +327,12 @@ void MainWindow::onPlanFinished(const std::shared_ptr<PlanOutcome>& outcome)
 {
     progress_->finish();
     planPanel_->setState(model_ != nullptr, false);
-    if (outcome->modelId != modelId_) return;  // planned an older model (the worker drops these too)
+    if (outcome->modelId != modelId_) {  // planned an older model (the worker drops these too)
+        updateJobPanel();
+        return;
+    }
     plan_ = outcome;
+    dropJob();  // made from the previous plan
     const cam::Stock stock = outcome->params.prepare.stock();
     view_->setPlan(outcome->segmentation, outcome->plan.fit.centre, outcome->plan.axis.axis, stock.diameter,
                    stock.length);
@@ -292,12 +341,18 @@ void MainWindow::onPlanFinished(const std::shared_ptr<PlanOutcome>& outcome)
     statusBar()->showMessage(tr("Planned: %n chart(s)", nullptr, static_cast<int>(outcome->plan.segmentation.charts.size())),
                              8000);
     Q_EMIT planShown();
+    if (pendingJob_) {
+        pendingJob_ = false;
+        runJobOnPlan();
+    }
 }
 
 void MainWindow::onPlanFailed(const QString& message)
 {
     progress_->finish();
     planPanel_->setState(model_ != nullptr, false);
+    pendingJob_ = false;
+    updateJobPanel();
     statusBar()->showMessage(tr("Planning failed"), 8000);
     if (interactive_) QMessageBox::critical(this, tr("Cannot plan this model"), message);
     Q_EMIT planFailed(message);
@@ -307,9 +362,136 @@ void MainWindow::onPlanCancelled()
 {
     progress_->finish();
     planPanel_->setState(model_ != nullptr, false);
+    pendingJob_ = false;
+    updateJobPanel();
     statusBar()->showMessage(plan_ ? tr("Planning cancelled; the previous plan is still shown") : tr("Planning cancelled"),
                              5000);
     Q_EMIT planCancelled();
+}
+
+void MainWindow::updateJobPanel()
+{
+    const bool running = jobWorker_.busy();
+    jobPanel_->setState(model_ != nullptr, planWorker_.busy(), running, job_ != nullptr);
+    exportAction_->setEnabled(job_ != nullptr && !running && !planWorker_.busy());
+}
+
+void MainWindow::dropJob()
+{
+    ++planId_;
+    jobWorker_.invalidate();
+    job_.reset();
+    view_->clearJob();
+    jobPanel_->clearOutcome();
+    updateJobPanel();
+}
+
+void MainWindow::startJob()
+{
+    if (!model_ || loader_.busy() || planWorker_.busy() || jobWorker_.busy() || pendingJob_) return;
+    if (!plan_) {
+        // The toolpaths need a plan: make it first with the Plan panel's parameters.
+        pendingJob_ = true;
+        startPlan();
+        if (!planWorker_.busy()) pendingJob_ = false;  // the plan did not start (bad parameter)
+        updateJobPanel();
+        return;
+    }
+    runJobOnPlan();
+}
+
+void MainWindow::runJobOnPlan()
+{
+    if (!model_ || !plan_ || jobWorker_.busy()) return;
+    JobRequest request;
+    try {
+        if (!resourcesError_.empty()) throw core::InputError(resourcesError_);
+        const std::string machineName = jobPanel_->machineName();
+        if (machineName.empty())
+            throw core::InputError(jobPanel_->resources() / "machines", "no machine profile (*.json) found");
+        request.params = jobPanel_->params();
+        request.machine = machine::loadProfileByName(machineName, jobPanel_->resources());
+        request.tools = machine::loadToolLibrary(jobPanel_->resources() / "tools" / "tools.json");
+        const auto post = jobPanel_->post();
+        request.dialect = post ? *post : gcode::parseDialect(request.machine.post);
+    } catch (const core::Error& e) {
+        const QString message = QString::fromStdString(e.what());
+        if (interactive_) QMessageBox::warning(this, tr("Cannot make the toolpaths"), message);
+        Q_EMIT jobFailed(message);
+        return;
+    }
+    auto progress = jobWorker_.run(plan_, model_->path.toStdString(), planId_, request);
+    progress_->track(std::move(progress), tr("Making toolpaths for %1").arg(QFileInfo(model_->path).fileName()));
+    updateJobPanel();
+    statusBar()->clearMessage();
+}
+
+void MainWindow::onJobFinished(const std::shared_ptr<JobOutcome>& outcome)
+{
+    progress_->finish();
+    if (outcome->planId != planId_) {  // made from an older plan (the worker drops these too)
+        updateJobPanel();
+        return;
+    }
+    job_ = outcome;
+    // Aliasing pointer: the view keeps the outcome alive, not a copy of the job.
+    view_->setJob(std::shared_ptr<const cam::Job>(outcome, &outcome->job), outcome->plan);
+    jobPanel_->showOutcome(*outcome);  // selects setup 1, which the view then shows
+    updateJobPanel();
+    statusBar()->showMessage(tr("Toolpaths: %n setup(s)", nullptr, static_cast<int>(outcome->job.setups.size())), 8000);
+    Q_EMIT jobShown();
+}
+
+void MainWindow::onJobFailed(const QString& message)
+{
+    progress_->finish();
+    updateJobPanel();
+    statusBar()->showMessage(tr("Making the toolpaths failed"), 8000);
+    if (interactive_) QMessageBox::critical(this, tr("Cannot make the toolpaths"), message);
+    Q_EMIT jobFailed(message);
+}
+
+void MainWindow::onJobCancelled()
+{
+    progress_->finish();
+    updateJobPanel();
+    statusBar()->showMessage(job_ ? tr("Toolpaths cancelled; the previous toolpaths are still shown")
+                                  : tr("Toolpaths cancelled"),
+                             5000);
+    Q_EMIT jobCancelled();
+}
+
+QString MainWindow::exportJob(const QString& dir)
+{
+    QString error;
+    if (!job_) error = tr("There are no toolpaths to export yet: press Make toolpaths first.");
+    else {
+        try {
+            exportJobFolder(*job_, dir.toStdString());
+        } catch (const core::Error& e) {
+            error = QString::fromStdString(e.what());
+        } catch (const std::exception& e) {
+            error = tr("exporting failed: %1").arg(QString::fromStdString(e.what()));
+        }
+    }
+    if (!error.isEmpty()) {
+        statusBar()->showMessage(tr("Export failed"), 8000);
+        if (interactive_) QMessageBox::critical(this, tr("Cannot export the job"), error);
+    } else {
+        statusBar()->showMessage(tr("Job exported to %1").arg(dir), 8000);
+    }
+    return error;
+}
+
+void MainWindow::showExportDialog()
+{
+    if (!job_) return;
+    QSettings settings;
+    const QString start = settings.value(QStringLiteral("lastExportDirectory"), QFileInfo(model_ ? model_->path : QString()).absolutePath()).toString();
+    const QString dir = QFileDialog::getExistingDirectory(this, tr("Export job folder"), start);
+    if (dir.isEmpty()) return;
+    settings.setValue(QStringLiteral("lastExportDirectory"), dir);
+    exportJob(dir);
 }
 
 QImage MainWindow::grabWindow()

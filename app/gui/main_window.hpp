@@ -1,10 +1,12 @@
-// Fresa — the main window: menus, the 3D view, the "Mesh check" and "Plan" docks (tabbed,
-// one per workspace), recent files, drag and drop, and the status bar. Loading runs in
-// MeshLoader's worker thread, planning in PlanWorker's.
+// Fresa — the main window: menus, the 3D view, the "Mesh check", "Plan" and "Toolpaths"
+// docks (tabbed, one per workspace), recent files, drag and drop, and the status bar.
+// Loading runs in MeshLoader's worker thread, planning in PlanWorker's, the toolpaths in
+// JobWorker's.
 // SPDX-License-Identifier: GPL-3.0-or-later
 #pragma once
 
 #include "gui/mesh_loader.hpp"
+#include "gui/job_worker.hpp"
 #include "gui/plan_worker.hpp"
 
 #include <QMainWindow>
@@ -20,6 +22,7 @@ class QMenu;
 namespace fresa::app {
 
 class CheckPanel;
+class JobPanel;
 class ModelView;
 class PlanPanel;
 class ProgressWidget;
@@ -41,7 +44,7 @@ public:
     static const QStringList& meshSuffixes();
 
     /// The workspaces so far, in flow order; each raises its dock and picks the view's scene.
-    enum class Workspace { Model, Plan };
+    enum class Workspace { Model, Plan, Toolpaths };
     void setWorkspace(Workspace workspace);
     PlanPanel* planPanel() const { return planPanel_; }
     /// Plans the open model with the Plan panel's parameters, in the background. Does
@@ -50,12 +53,30 @@ public:
     void startPlan();
     bool planning() const { return planWorker_.busy(); }
 
+    JobPanel* jobPanel() const { return jobPanel_; }
+    /// Makes the toolpaths of the plan on screen with the Toolpaths panel's parameters,
+    /// machine and post, in the background; without a plan, plans first with the Plan
+    /// panel's parameters (planShown, then the job). Does nothing without a model, while
+    /// one is loading, or while a plan or job runs. Emits jobShown, jobFailed or
+    /// jobCancelled when done (planFailed / planCancelled when the plan it needs fails;
+    /// nothing when a newer model or plan makes the result stale).
+    void startJob();
+    bool makingToolpaths() const { return jobWorker_.busy() || pendingJob_; }
+    /// The job on screen (null before the first, or after a new model or plan).
+    std::shared_ptr<const JobOutcome> job() const { return job_; }
+    /// Writes the job on screen into `dir` (exportJobFolder: all or nothing). Returns "" or
+    /// the error text (also shown in a dialog when interactive).
+    QString exportJob(const QString& dir);
+
 Q_SIGNALS:
     void modelShown(const QString& path);
     void openFailed(const QString& path, const QString& message);
     void planShown();
     void planFailed(const QString& message);
     void planCancelled();
+    void jobShown();
+    void jobFailed(const QString& message);
+    void jobCancelled();
 
 protected:
     void dragEnterEvent(QDragEnterEvent* event) override;
@@ -78,6 +99,13 @@ private:
     void onPlanFailed(const QString& message);
     void onPlanCancelled();
     void dropPlan();
+    void runJobOnPlan();
+    void onJobFinished(const std::shared_ptr<JobOutcome>& outcome);
+    void onJobFailed(const QString& message);
+    void onJobCancelled();
+    void dropJob();
+    void updateJobPanel();
+    void showExportDialog();
 
     bool interactive_;
     MeshLoader loader_;
@@ -90,6 +118,14 @@ private:
     std::uint64_t modelId_ = 0;          ///< bumped per model shown: plans of older models are stale
     PlanPanel* planPanel_;
     QDockWidget* planDock_;
+    JobWorker jobWorker_;
+    std::shared_ptr<JobOutcome> job_;   ///< the job on screen (kept on cancel and on failure)
+    std::uint64_t planId_ = 0;          ///< bumped per plan shown or dropped: jobs of older plans are stale
+    bool pendingJob_ = false;           ///< startJob() is waiting for the plan it needs
+    std::string resourcesError_;        ///< why there is no resources folder ("" when found)
+    JobPanel* jobPanel_;
+    QDockWidget* jobDock_;
+    QAction* exportAction_ = nullptr;
     ProgressWidget* progress_;
     QLabel* statusFile_;
     QMenu* recentMenu_ = nullptr;

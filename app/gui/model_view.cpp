@@ -2,6 +2,7 @@
 #include "gui/model_view.hpp"
 
 #include "gui/highlight_colors.hpp"
+#include "gui/job_worker.hpp"
 #include "gui/text_format.hpp"
 #include "gui/vtk_adapter.hpp"
 
@@ -27,7 +28,12 @@
 #include <vtkProperty.h>
 #include <vtkRenderWindowInteractor.h>
 #include <vtkRenderer.h>
+#include <vtkCellArray.h>
+#include <vtkCellData.h>
 #include <vtkCylinderSource.h>
+#include <vtkMatrix4x4.h>
+#include <vtkPoints.h>
+#include <vtkUnsignedCharArray.h>
 #include <vtkLineSource.h>
 #include <vtkLookupTable.h>
 #include <vtkScalarBarActor.h>
@@ -42,6 +48,7 @@
 #include <array>
 #include <cmath>
 #include <string>
+#include <tuple>
 
 namespace fresa::app {
 namespace {
@@ -107,6 +114,29 @@ struct ModelView::Impl {
     vtkNew<vtkTransform> stockPlacement;
     vtkNew<vtkTransform> machineFrame;  ///< prepared-model frame -> machine frame (axis = X)
     bool hasPlan = false;
+    // The toolpath scene (work coordinates of the shown setup).
+    std::shared_ptr<const cam::Job> job;
+    std::vector<int> jobFaceChart;  ///< per face of the job's model: chart id (-1: none)
+    cam::Stock jobStock;
+    int setup = -1;
+    vtkSmartPointer<vtkPolyData> jobModelData;
+    vtkNew<vtkUnsignedCharArray> jobModelColours;
+    vtkNew<vtkPolyDataNormals> jobNormals;
+    vtkNew<vtkPolyDataMapper> jobModelMapper;
+    vtkNew<vtkActor> jobModelActor;
+    vtkNew<vtkTransform> jobModelPlacement;
+    vtkNew<vtkPolyDataMapper> pathMapper;
+    vtkNew<vtkActor> pathActor;     ///< cut, ramp and link moves
+    vtkNew<vtkPolyDataMapper> linkMapper;
+    vtkNew<vtkActor> linkActor;     ///< link moves, thinner
+    vtkNew<vtkPolyDataMapper> rapidMapper;
+    vtkNew<vtkActor> rapidActor;    ///< rapids, dashed
+    vtkNew<vtkPolyDataMapper> jobStockMapper;
+    vtkNew<vtkActor> jobStockActor;
+    std::vector<vtkSmartPointer<vtkTextActor>> jobLegend;
+    vtkNew<vtkTextActor> jobTitle;
+    double jobBounds[6] = {-1, 1, -1, 1, -1, 1};
+    std::string jobSizeText;
     bool saliencyColouring = false;
     Scene scene = Scene::Model;
     double planBounds[6] = {-1, 1, -1, 1, -1, 1};
@@ -122,7 +152,12 @@ struct ModelView::Impl {
 
     void setupScene();
     void setupPlanScene();
-    bool showingPlan() const { return scene == Scene::Plan && hasPlan; }
+    void setupJobScene();
+    void buildSetup(int index);
+    bool showingJob() const { return scene == Scene::Toolpaths && job != nullptr; }
+    bool showingPlan() const { return !showingJob() && (scene == Scene::Plan || scene == Scene::Toolpaths) && hasPlan; }
+    /// 0 nothing, 1 model, 2 plan, 3 job: what the view draws now.
+    int shown() const { return showingJob() ? 3 : showingPlan() ? 2 : hasModel ? 1 : 0; }
     void updatePlanColouring();
     void setupOverlay(Kind kind, Colour colour, const char* label);
     void updateVisibility();
@@ -211,6 +246,7 @@ void ModelView::Impl::setupScene()
     renderer->AddViewProp(sizeHint);
 
     setupPlanScene();
+    setupJobScene();
 
     emptyHint->SetInput("Open a mesh: File > Open (Ctrl+O), or drop a file here");
     styleText(emptyHint->GetTextProperty(), 20, Colour{235, 238, 242});
@@ -311,6 +347,262 @@ void ModelView::Impl::setupPlanScene()
     renderer->AddActor(stockWireActor);
 }
 
+void ModelView::Impl::setupJobScene()
+{
+    jobModelColours->SetName("Colors");
+    jobModelColours->SetNumberOfComponents(3);
+    jobNormals->ConsistencyOff();
+    jobNormals->AutoOrientNormalsOff();
+    jobNormals->SplittingOn();
+    jobNormals->SetFeatureAngle(40.0);
+    jobModelMapper->SetInputConnection(jobNormals->GetOutputPort());
+    jobModelMapper->SetScalarModeToUseCellData();
+    jobModelMapper->SetColorModeToDirectScalars();
+    jobModelMapper->SetRelativeCoincidentTopologyPolygonOffsetParameters(2.0, 2.0);
+    jobModelActor->SetMapper(jobModelMapper);
+    jobModelActor->SetUserTransform(jobModelPlacement);
+    vtkProperty* p = jobModelActor->GetProperty();
+    p->SetAmbient(0.15);
+    p->SetDiffuse(0.75);
+    p->SetSpecular(0.05);
+    p->SetEdgeColor(0.30, 0.30, 0.30);
+    jobModelActor->VisibilityOff();
+    renderer->AddActor(jobModelActor);
+
+    // Toolpaths: unlit lines, so a colour reads the same from any side and matches the
+    // panel's swatch. Cuts and ramps thick, links thin, rapids thin grey dashes.
+    for (auto [mapper, actor, width] : {std::tuple{pathMapper.Get(), pathActor.Get(), 1.8},
+                                        std::tuple{linkMapper.Get(), linkActor.Get(), 1.0},
+                                        std::tuple{rapidMapper.Get(), rapidActor.Get(), 1.2}}) {
+        mapper->SetScalarModeToUseCellData();
+        mapper->SetColorModeToDirectScalars();
+        actor->SetMapper(mapper);
+        actor->GetProperty()->LightingOff();
+        actor->GetProperty()->SetLineWidth(width);
+        actor->VisibilityOff();
+        renderer->AddActor(actor);
+    }
+    rapidMapper->ScalarVisibilityOff();
+    rapidActor->GetProperty()->SetColor(0.80, 0.82, 0.86);
+    rapidActor->GetProperty()->SetOpacity(0.8);
+
+    jobStockMapper->ScalarVisibilityOff();
+    jobStockActor->SetMapper(jobStockMapper);
+    jobStockActor->GetProperty()->SetColor(0.88, 0.90, 0.94);
+    jobStockActor->GetProperty()->SetOpacity(0.45);
+    jobStockActor->GetProperty()->LightingOff();
+    jobStockActor->VisibilityOff();
+    renderer->AddActor(jobStockActor);
+
+    styleText(jobTitle->GetTextProperty(), 16, Colour{245, 245, 245});
+    jobTitle->GetTextProperty()->SetVerticalJustificationToTop();
+    jobTitle->GetTextProperty()->BoldOn();
+    jobTitle->VisibilityOff();
+    renderer->AddViewProp(jobTitle);
+}
+
+namespace {
+
+/// Polylines of consecutive moves, cell colours as RGB.
+struct LineBuilder {
+    vtkNew<vtkPoints> points;
+    vtkNew<vtkCellArray> lines;
+    vtkNew<vtkUnsignedCharArray> colours;
+    std::vector<vtkIdType> open;  ///< the polyline being built
+    std::array<unsigned char, 4> openColour{};
+
+    LineBuilder()
+    {
+        points->SetDataTypeToDouble();
+        colours->SetName("Colors");
+        colours->SetNumberOfComponents(4);
+    }
+    vtkIdType point(const core::Vec3& p) { return points->InsertNextPoint(p.x(), p.y(), p.z()); }
+    /// Ends the open polyline.
+    void close()
+    {
+        if (open.size() >= 2) {
+            lines->InsertNextCell(static_cast<vtkIdType>(open.size()), open.data());
+            colours->InsertNextTypedTuple(openColour.data());
+        }
+        open.clear();
+    }
+    /// Continues the open polyline from `from` (when it has the same colour and ends there)
+    /// or starts a new one.
+    void segment(const core::Vec3& from, const core::Vec3& to, std::array<unsigned char, 4> colour, bool continues)
+    {
+        if (!continues || open.empty() || colour != openColour) {
+            close();
+            openColour = colour;
+            open.push_back(point(from));
+        }
+        open.push_back(point(to));
+    }
+    vtkSmartPointer<vtkPolyData> finish()
+    {
+        close();
+        auto data = vtkSmartPointer<vtkPolyData>::New();
+        data->SetPoints(points);
+        data->SetLines(lines);
+        data->GetCellData()->SetScalars(colours);
+        return data;
+    }
+};
+
+/// `c` moved `amount` of the way to the grey level `toward`, with opacity `alpha`.
+std::array<unsigned char, 4> mix(core::Rgba c, double toward, double amount, unsigned char alpha = 255)
+{
+    const auto m = [&](std::uint8_t v) {
+        return static_cast<unsigned char>(std::lround(v + (toward - v) * amount));
+    };
+    return {m(c.r), m(c.g), m(c.b), alpha};
+}
+
+} // namespace
+
+void ModelView::Impl::buildSetup(int index)
+{
+    const cam::Setup& s = job->setups[static_cast<std::size_t>(index)];
+    setup = index;
+
+    // Model frame -> work coordinates: p_w = F.R (M (p - c) + (L/2, 0, 0)) + F.o.
+    const Eigen::Matrix3d rotation = s.frame.rotation * job->modelToStock;
+    const core::Vec3 offset =
+        s.frame.apply(core::Vec3(0.5 * jobStock.length, 0, 0) - job->modelToStock * job->modelCentre);
+    vtkNew<vtkMatrix4x4> m;
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) m->SetElement(r, c, rotation(r, c));
+        m->SetElement(r, 3, offset[r]);
+    }
+    jobModelPlacement->SetMatrix(m);
+
+    // The setup's charts in clay, the rest in a cool grey: what this setup finishes.
+    std::vector<bool> mine;
+    for (int id : s.charts) {
+        if (id < 0) continue;
+        if (static_cast<std::size_t>(id) >= mine.size()) mine.resize(static_cast<std::size_t>(id) + 1, false);
+        mine[static_cast<std::size_t>(id)] = true;
+    }
+    const unsigned char clay[3] = {219, 204, 178}, grey[3] = {128, 134, 144};
+    for (vtkIdType f = 0; f < jobModelColours->GetNumberOfTuples(); ++f) {
+        const int id = jobFaceChart[static_cast<std::size_t>(f)];
+        const bool ours = id >= 0 && static_cast<std::size_t>(id) < mine.size() && mine[static_cast<std::size_t>(id)];
+        jobModelColours->SetTypedTuple(f, ours ? clay : grey);
+    }
+    jobModelColours->Modified();
+    jobModelData->Modified();
+
+    // Toolpaths, already in work coordinates.
+    LineBuilder paths, links, rapids;
+    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+    const auto grow = [&](const core::Vec3& p) {
+        for (int i = 0; i < 3; ++i) {
+            lo[i] = std::min(lo[i], p[i]);
+            hi[i] = std::max(hi[i], p[i]);
+        }
+    };
+    for (auto& t : jobLegend) renderer->RemoveViewProp(t);
+    jobLegend.clear();
+    const auto addLegend = [&](const std::string& text, std::array<unsigned char, 4> c) {
+        auto actor = vtkSmartPointer<vtkTextActor>::New();
+        actor->SetInput(text.c_str());
+        const auto lift = [](unsigned char v) { return static_cast<std::uint8_t>((v + 255) / 2); };
+        styleText(actor->GetTextProperty(), 15, Colour{lift(c[0]), lift(c[1]), lift(c[2])});
+        actor->GetTextProperty()->ShadowOff();
+        actor->GetTextProperty()->SetBackgroundColor(0.10, 0.11, 0.13);
+        actor->GetTextProperty()->SetBackgroundOpacity(0.65);
+        actor->GetTextProperty()->SetVerticalJustificationToTop();
+        renderer->AddViewProp(actor);
+        jobLegend.push_back(actor);
+    };
+    std::size_t rapidCount = 0, linkCount = 0;
+    for (std::size_t k = 0; k < s.operations.size(); ++k) {
+        const cam::Operation& op = s.operations[k];
+        const core::Rgba colour = operationColour(k);
+        // The first operation (roughing) is dense and wraps the model: half transparent,
+        // so the finishing passes and the model show through it.
+        const unsigned char alpha = k == 0 && s.operations.size() > 1 ? 120 : 255;
+        const auto cut = mix(colour, 0, 0.0, alpha), ramp = mix(colour, 255, 0.45, alpha),
+                   link = mix(colour, 128, 0.55, alpha);
+        addLegend(op.name + " (T" + std::to_string(op.tool.id) + ", " + count(op.path.moves.size()) +
+                      " moves)",
+                  cut);
+        const auto& moves = op.path.moves;
+        bool previousWas[4] = {false, false, false, false};
+        for (std::size_t i = 0; i < moves.size(); ++i) {
+            grow(moves[i].to);
+            if (i == 0) continue;  // the first move's start is wherever the tool was
+            const core::Vec3& a = moves[i - 1].to;
+            const core::Vec3& b = moves[i].to;
+            const cam::MoveKind kind = moves[i].kind;
+            const auto kindIndex = static_cast<std::size_t>(kind);
+            const bool continues = i >= 2 && previousWas[kindIndex];
+            for (bool& w : previousWas) w = false;
+            previousWas[kindIndex] = true;
+            switch (kind) {
+            case cam::MoveKind::Cut: paths.segment(a, b, cut, continues); break;
+            case cam::MoveKind::Ramp: paths.segment(a, b, ramp, continues); break;
+            case cam::MoveKind::Link:
+                links.segment(a, b, link, continues);
+                ++linkCount;
+                break;
+            case cam::MoveKind::Rapid: {
+                // Dashes of 2.5 mm with 1.5 mm gaps: VTK's core-profile lines have no stipple.
+                ++rapidCount;
+                const double length = (b - a).norm();
+                if (length <= 0) break;
+                const core::Vec3 dir = (b - a) / length;
+                for (double t = 0; t < length; t += 4.0) {
+                    rapids.close();
+                    rapids.segment(a + dir * t, a + dir * std::min(length, t + 2.5), {205, 209, 219, 255}, false);
+                }
+                rapids.close();
+                break;
+            }
+            }
+        }
+        // Operations are separate programs' blocks: never join their polylines.
+        paths.close();
+        links.close();
+    }
+    if (linkCount > 0) addLegend("thin, dull: links between passes (feed)", {150, 150, 150, 255});
+    if (rapidCount > 0) addLegend("dashed grey: rapids (G0)", {205, 209, 219, 255});
+    pathMapper->SetInputData(paths.finish());
+    linkMapper->SetInputData(links.finish());
+    rapidMapper->SetInputData(rapids.finish());
+
+    // The stock's outline in work coordinates: the end circles and 8 lines along it.
+    LineBuilder outline;
+    const double r = 0.5 * jobStock.diameter, length = jobStock.length;
+    constexpr int n = 72;
+    constexpr double pi = 3.14159265358979323846;
+    for (double x : {0.0, length}) {
+        for (int i = 0; i < n; ++i) {
+            const double t0 = 2 * pi * i / n, t1 = 2 * pi * (i + 1) / n;
+            const core::Vec3 p0 = s.frame.apply({x, r * std::cos(t0), r * std::sin(t0)});
+            const core::Vec3 p1 = s.frame.apply({x, r * std::cos(t1), r * std::sin(t1)});
+            outline.segment(p0, p1, {0, 0, 0, 255}, i > 0);
+            grow(p0);
+        }
+        outline.close();
+    }
+    for (int i = 0; i < 8; ++i) {
+        const double t = 2 * pi * i / 8;
+        outline.segment(s.frame.apply({0, r * std::cos(t), r * std::sin(t)}),
+                        s.frame.apply({length, r * std::cos(t), r * std::sin(t)}), {0, 0, 0, 255}, false);
+        outline.close();
+    }
+    jobStockMapper->SetInputData(outline.finish());
+
+    for (int i = 0; i < 3; ++i) {
+        jobBounds[2 * i] = lo[i] <= hi[i] ? lo[i] : -1.0;
+        jobBounds[2 * i + 1] = lo[i] <= hi[i] ? hi[i] : 1.0;
+    }
+    jobTitle->SetInput(s.title.c_str());
+    jobSizeText = "est. " + fixed(s.estimatedSeconds / 60.0, 1) + " min   work coordinates, stock \u00d8" +
+                  fixed(jobStock.diameter, 1) + " x " + fixed(jobStock.length, 1) + " mm";
+}
+
 void ModelView::Impl::updatePlanColouring()
 {
     if (saliencyColouring) {
@@ -366,18 +658,24 @@ void ModelView::Impl::setupOverlay(Kind kind, Colour colour, const char* label)
 void ModelView::Impl::updateVisibility()
 {
     const bool plan = showingPlan();
+    const bool jobShown = showingJob();
     for (Overlay& o : overlays) {
-        const bool show = hasModel && !plan && problemsVisible && o.count > 0;
+        const bool show = hasModel && !plan && !jobShown && problemsVisible && o.count > 0;
         o.actor->SetVisibility(show);
         o.legend->SetVisibility(show);
     }
-    model->SetVisibility(hasModel && !plan);
+    model->SetVisibility(hasModel && !plan && !jobShown);
     for (vtkActor* a : {planActor.Get(), axisActor.Get(), stockSurfaceActor.Get(), stockWireActor.Get()})
         a->SetVisibility(plan);
+    for (vtkActor* a : {jobModelActor.Get(), pathActor.Get(), linkActor.Get(), rapidActor.Get(), jobStockActor.Get()})
+        a->SetVisibility(jobShown);
+    for (auto& t : jobLegend) t->SetVisibility(jobShown);
+    jobTitle->SetVisibility(jobShown);
     heatBar->SetVisibility(plan && saliencyColouring);
-    sizeHint->SetText(vtkCornerAnnotation::LowerRight, (plan ? planSizeText : modelSizeText).c_str());
-    sizeHint->SetVisibility(hasModel || plan);
-    emptyHint->SetVisibility(!hasModel && !plan);
+    sizeHint->SetText(vtkCornerAnnotation::LowerRight,
+                      (jobShown ? jobSizeText : plan ? planSizeText : modelSizeText).c_str());
+    sizeHint->SetVisibility(hasModel || plan || jobShown);
+    emptyHint->SetVisibility(!hasModel && !plan && !jobShown);
     layoutLegend();
 }
 
@@ -392,6 +690,11 @@ void ModelView::Impl::layoutLegend()
         o.legend->SetDisplayPosition(static_cast<int>(10 * ratio), static_cast<int>(top - line * 21 * ratio));
         ++line;
     }
+    // The toolpath legend under the setup title.
+    jobTitle->SetDisplayPosition(static_cast<int>(10 * ratio), static_cast<int>(top));
+    for (std::size_t i = 0; i < jobLegend.size(); ++i)
+        jobLegend[i]->SetDisplayPosition(static_cast<int>(10 * ratio),
+                                         static_cast<int>(top - (30.0 + 21.0 * static_cast<double>(i)) * ratio));
 }
 
 ModelView::ModelView(QWidget* parent) : QWidget(parent), d_(std::make_unique<Impl>())
@@ -509,22 +812,73 @@ void ModelView::setPlan(const core::Mesh& segmentation, const core::Vec3& centre
 
 void ModelView::clearPlan()
 {
-    const bool was = d_->showingPlan();
+    const int was = d_->shown();
     d_->hasPlan = false;
     d_->planNormals->SetInputData(vtkSmartPointer<vtkPolyData>::New());
     d_->updateVisibility();
-    if (was) fit();
+    if (was != d_->shown()) fit();
 }
 
 bool ModelView::hasPlan() const { return d_->hasPlan; }
 
+void ModelView::setJob(std::shared_ptr<const cam::Job> job, const cam::JobPlan& plan)
+{
+    if (!job || job->setups.empty()) {
+        clearJob();
+        return;
+    }
+    d_->job = std::move(job);
+    d_->jobStock = plan.stock;
+    d_->jobFaceChart.assign(plan.model.faceCount(), -1);
+    for (std::size_t f = 0; f < plan.faceChart.size() && f < d_->jobFaceChart.size(); ++f) {
+        const int c = plan.faceChart[f];
+        if (c >= 0 && static_cast<std::size_t>(c) < plan.charts.size())
+            d_->jobFaceChart[f] = plan.charts[static_cast<std::size_t>(c)].id;
+    }
+    d_->jobModelData = toPolyData(plan.model);
+    d_->jobModelColours->SetNumberOfTuples(static_cast<vtkIdType>(plan.model.faceCount()));
+    d_->jobModelData->GetCellData()->SetScalars(d_->jobModelColours);
+    d_->jobNormals->SetInputData(d_->jobModelData);
+    d_->buildSetup(0);
+    d_->updateVisibility();
+    if (d_->showingJob()) setDirection(d_->direction);
+}
+
+void ModelView::showSetup(int index)
+{
+    if (!d_->job || index < 0 || index >= static_cast<int>(d_->job->setups.size())) return;
+    d_->buildSetup(index);
+    d_->updateVisibility();
+    // Setups differ in frame (an end setup stands the stock up): fit each.
+    if (d_->showingJob()) fit();
+}
+
+void ModelView::clearJob()
+{
+    const int was = d_->shown();
+    d_->job.reset();
+    d_->setup = -1;
+    for (auto& t : d_->jobLegend) d_->renderer->RemoveViewProp(t);
+    d_->jobLegend.clear();
+    d_->jobNormals->SetInputData(vtkSmartPointer<vtkPolyData>::New());
+    for (vtkPolyDataMapper* m : {d_->pathMapper.Get(), d_->linkMapper.Get(), d_->rapidMapper.Get(), d_->jobStockMapper.Get()})
+        m->SetInputData(vtkSmartPointer<vtkPolyData>::New());
+    d_->updateVisibility();
+    if (was != d_->shown()) fit();
+}
+
+bool ModelView::hasJob() const { return d_->job != nullptr; }
+
+int ModelView::shownSetup() const { return d_->job ? d_->setup : -1; }
+
+
 void ModelView::setScene(Scene scene)
 {
     if (scene == d_->scene) return;
-    const bool was = d_->showingPlan();
+    const int was = d_->shown();
     d_->scene = scene;
     d_->updateVisibility();
-    if (was != d_->showingPlan()) fit();  // the two scenes have different frames and sizes
+    if (was != d_->shown()) fit();  // the scenes have different frames and sizes
     else d_->render();
 }
 
@@ -548,6 +902,7 @@ void ModelView::setEdgesVisible(bool visible)
     d_->model->GetProperty()->SetEdgeVisibility(visible);
     d_->backFaces->SetEdgeVisibility(visible);
     d_->planActor->GetProperty()->SetEdgeVisibility(visible);
+    d_->jobModelActor->GetProperty()->SetEdgeVisibility(visible);
     d_->render();
 }
 
@@ -560,10 +915,10 @@ void ModelView::setProblemsVisible(bool visible)
 
 void ModelView::fit()
 {
-    const bool plan = d_->showingPlan();
-    if (!d_->hasModel && !plan) return;
+    const int shown = d_->shown();
+    if (shown == 0) return;
     // Fit to the model (and the stock), not to the overlays or the text: ResetCamera(bounds).
-    double* bounds = plan ? d_->planBounds : d_->bounds;
+    double* bounds = shown == 3 ? d_->jobBounds : shown == 2 ? d_->planBounds : d_->bounds;
     d_->renderer->ResetCamera(bounds);
     d_->renderer->ResetCameraClippingRange(bounds);
     d_->render();

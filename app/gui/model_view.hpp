@@ -3,6 +3,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #pragma once
 
+#include "fresa/cam/job.hpp"
 #include "fresa/core/check.hpp"
 #include "fresa/core/mesh.hpp"
 
@@ -48,9 +49,26 @@ public:
                  double stockDiameter, double stockLength);
     void clearPlan();
     bool hasPlan() const;
-    /// Which scene the view draws: the opened model with its check highlighting, or the
-    /// plan (falls back to the model while there is no plan).
-    enum class Scene { Model, Plan };
+    /// The toolpath scene of `job`, made from `plan` (its prepared model, mm, per-face
+    /// charts, stock): the selected setup (showSetup) drawn in its work coordinates (job.hpp:
+    /// the model mapped by job.modelToStock / modelCentre + (L/2, 0, 0), then setup.frame;
+    /// X along the rotary axis, the tool along -Z): the model with the setup's charts in
+    /// clay and the rest in grey, the stock cylinder's outline, and the setup's toolpaths
+    /// as lines, each operation in operationColour(i) (job_worker.hpp): cuts in full
+    /// colour, ramps lighter, links duller and thinner, rapids grey and dashed; a legend
+    /// names them. `job` is kept (shared) and must not change. Shows setup 0; drawn while
+    /// the Toolpaths scene is selected, and fits the camera when it is.
+    void setJob(std::shared_ptr<const cam::Job> job, const cam::JobPlan& plan);
+    /// Shows setup `index` (0-based) of the job; ignored when out of range.
+    void showSetup(int index);
+    void clearJob();
+    bool hasJob() const;
+    /// The setup shown (-1 without a job).
+    int shownSetup() const;
+    /// Which scene the view draws: the opened model with its check highlighting, the plan
+    /// (falls back to the model while there is no plan), or the toolpaths of one setup
+    /// (falls back to the plan, then the model, while there is no job).
+    enum class Scene { Model, Plan, Toolpaths };
     void setScene(Scene scene);
     /// Plan colouring: chart colours (false) or the saliency heat map with its scale (true).
     void setSaliencyColouring(bool saliency);

@@ -1,0 +1,560 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "gui/job_panel.hpp"
+
+#include "gui/job_worker.hpp"
+#include "gui/text_format.hpp"
+
+#include "fresa/core/error.hpp"
+#include "fresa/machine/profile.hpp"
+
+#include <QCheckBox>
+#include <QColor>
+#include <QComboBox>
+#include <QDoubleSpinBox>
+#include <QFormLayout>
+#include <QGroupBox>
+#include <QHBoxLayout>
+#include <QHeaderView>
+#include <QIcon>
+#include <QLabel>
+#include <QLineEdit>
+#include <QListWidget>
+#include <QLocale>
+#include <QPainter>
+#include <QPixmap>
+#include <QPushButton>
+#include <QScrollArea>
+#include <QSignalBlocker>
+#include <QSpinBox>
+#include <QStyle>
+#include <QSplitter>
+#include <QToolButton>
+#include <QTreeWidget>
+#include <QVBoxLayout>
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+
+namespace fresa::app {
+namespace {
+
+QString qs(const std::string& s) { return QString::fromStdString(s); }
+
+/// The group of each parameter, from the tables that declare it (a new parameter lands in
+/// its table's group).
+std::map<std::string, QString> groupOfParameter()
+{
+    std::map<std::string, QString> group;
+    const auto add = [&](const std::vector<core::ParamInfo>& infos, const QString& title) {
+        for (const auto& i : infos) group.emplace(i.name, title);
+    };
+    add(cam::jobParamTable().infos(), QObject::tr("Job"));
+    add(cam::roughingParamTable().infos(), QObject::tr("Roughing"));
+    add(cam::finishingParamTable().infos(), QObject::tr("Finishing"));
+    return group;
+}
+
+/// Fewest decimals (1..10) that show `v` exactly as the C-locale text it parses from.
+int decimalsFor(double v)
+{
+    if (!std::isfinite(v)) return 1;
+    for (int d = 1; d < 10; ++d) {
+        const double scale = std::pow(10.0, d);
+        if (std::abs(std::round(v * scale) / scale - v) <= 1e-12 * std::max(1.0, std::abs(v))) return d;
+    }
+    return 10;
+}
+
+double parseDefault(const core::ParamInfo& info)
+{
+    try {
+        return core::parseNumber(info.defaultText, info.name);
+    } catch (const core::Error&) {
+        return std::isfinite(info.min) ? info.min : 0.0;
+    }
+}
+
+QString displayUnit(const std::string& unit)
+{
+    if (unit == "deg") return QStringLiteral("°");
+    return qs(unit);
+}
+
+/// "grid-cell" -> "Grid cell".
+QString labelFor(const std::string& name)
+{
+    QString label = qs(name);
+    label.replace(QLatin1Char('-'), QLatin1Char(' '));
+    if (!label.isEmpty()) label[0] = label[0].toUpper();
+    return label;
+}
+
+QIcon swatch(core::Rgba c)
+{
+    QPixmap pixmap(14, 14);
+    pixmap.fill(Qt::transparent);
+    QPainter painter(&pixmap);
+    painter.setRenderHint(QPainter::Antialiasing);
+    painter.setPen(QColor(60, 60, 60));
+    painter.setBrush(QColor(c.r, c.g, c.b));
+    painter.drawRoundedRect(QRectF(1.5, 1.5, 11, 11), 2, 2);
+    return QIcon(pixmap);
+}
+
+QLocale numberLocale()
+{
+    QLocale c = QLocale::c();
+    c.setNumberOptions(QLocale::OmitGroupSeparator | QLocale::RejectGroupSeparator);
+    return c;
+}
+
+/// "1 h 05 min", "12.5 min", "40 s".
+QString duration(double seconds)
+{
+    if (!(seconds >= 0)) return QStringLiteral("–");
+    if (seconds < 60) return QStringLiteral("%1 s").arg(qs(fixed(seconds, 0)));
+    if (seconds < 3600) return QStringLiteral("%1 min").arg(qs(fixed(seconds / 60.0, 1)));
+    const long minutes = std::lround(seconds / 60.0);
+    return QStringLiteral("%1 h %2 min").arg(minutes / 60).arg(minutes % 60, 2, 10, QLatin1Char('0'));
+}
+
+const char* const defaultMachine = "stepcraft-2840-4th-axis";
+
+} // namespace
+
+JobPanel::JobPanel(const std::filesystem::path& resources, QWidget* parent)
+    : QWidget(parent), resources_(resources), infos_(cam::jobParameterInfos()), machine_(new QComboBox(this)),
+      post_(new QComboBox(this)), runButton_(new QPushButton(tr("Make toolpaths"), this)),
+      resetButton_(new QPushButton(tr("Reset to defaults"), this)),
+      exportButton_(new QPushButton(tr("Export job folder…"), this)), previous_(new QToolButton(this)),
+      next_(new QToolButton(this)), summary_(new QLabel(this)), setups_(new QTreeWidget(this)),
+      operations_(new QTreeWidget(this)), warnings_(new QListWidget(this))
+{
+    // Machine and post.
+    machine_->setObjectName(QStringLiteral("machine"));
+    machine_->setToolTip(tr("Machine profile (resources/machines): travels, rotary axis, accelerations, "
+                            "spindle; the toolpaths are checked against it and timed with it"));
+    std::vector<std::string> profiles;
+    if (!resources_.empty()) profiles = machine::listProfiles(resources_ / "machines");
+    for (const auto& p : profiles) machine_->addItem(qs(p));
+    if (profiles.empty()) {
+        machine_->addItem(tr("(no machine profiles found)"));
+        machine_->setEnabled(false);
+    } else {
+        machine_->setCurrentIndex(std::max(0, machine_->findText(QLatin1String(defaultMachine))));
+    }
+    post_->setObjectName(QStringLiteral("post"));
+    post_->setToolTip(tr("G-code dialect of the exported programs; the machine default is the profile's post"));
+    post_->addItem(tr("machine default"), QString());
+    for (gcode::Dialect d : {gcode::Dialect::Uccnc, gcode::Dialect::GrblHal, gcode::Dialect::Grbl, gcode::Dialect::LinuxCnc}) {
+        const QString name = qs(std::string(gcode::dialectName(d)));
+        post_->addItem(name, name);
+    }
+    auto* machineRows = new QFormLayout;
+    machineRows->setFieldGrowthPolicy(QFormLayout::AllNonFixedFieldsGrow);
+    machineRows->addRow(tr("Machine"), machine_);
+    machineRows->addRow(tr("Post"), post_);
+
+    // Parameters, one group per table.
+    auto* form = new QWidget;
+    auto* formLayout = new QVBoxLayout(form);
+    formLayout->setContentsMargins(4, 4, 4, 4);
+    const auto groups = groupOfParameter();
+    QString currentGroup;
+    QFormLayout* rows = nullptr;
+    const QLocale locale = numberLocale();
+    for (const core::ParamInfo& info : infos_) {
+        const auto found = groups.find(info.name);
+        const QString group = found != groups.end() ? found->second : tr("Other");
+        if (rows == nullptr || group != currentGroup) {
+            auto* box = new QGroupBox(group, form);
+            rows = new QFormLayout(box);
+            rows->setFieldGrowthPolicy(QFormLayout::AllNonFixedFieldsGrow);
+            rows->setContentsMargins(6, 4, 6, 4);
+            rows->setVerticalSpacing(3);
+            formLayout->addWidget(box);
+            currentGroup = group;
+        }
+        QWidget* widget = nullptr;
+        switch (info.type) {
+        case core::ParamInfo::Type::Real: {
+            auto* spin = new QDoubleSpinBox(form);
+            spin->setLocale(locale);
+            const double value = parseDefault(info);
+            const double lo = std::isfinite(info.min) ? info.min : -1e9;
+            const double hi = std::isfinite(info.max) ? info.max : 1e9;
+            // Enough decimals for the default and both ends of the range: a maximum such as
+            // 359.999 deg shown with 2 decimals would round to 360, a value the job rejects.
+            spin->setDecimals(std::max({2, decimalsFor(value), decimalsFor(lo), decimalsFor(hi)}));
+            spin->setRange(lo, hi);
+            // A tenth of the default's order of magnitude, or a tenth of the range's for 0.
+            const double magnitude = value != 0.0 ? std::abs(value) : (hi - lo) / 10.0;
+            spin->setSingleStep(std::max(std::pow(10.0, std::floor(std::log10(magnitude)) - 1.0),
+                                         std::pow(10.0, -spin->decimals())));
+            if (!info.unit.empty()) spin->setSuffix(QLatin1Char(' ') + displayUnit(info.unit));
+            widget = spin;
+            break;
+        }
+        case core::ParamInfo::Type::Integer: {
+            auto* spin = new QSpinBox(form);
+            spin->setLocale(locale);
+            spin->setRange(std::isfinite(info.min) ? static_cast<int>(std::max(info.min, double(INT_MIN))) : INT_MIN,
+                           std::isfinite(info.max) ? static_cast<int>(std::min(info.max, double(INT_MAX))) : INT_MAX);
+            if (!info.unit.empty()) spin->setSuffix(QLatin1Char(' ') + displayUnit(info.unit));
+            widget = spin;
+            break;
+        }
+        case core::ParamInfo::Type::Boolean: widget = new QCheckBox(form); break;
+        case core::ParamInfo::Type::Text: widget = new QLineEdit(form); break;
+        case core::ParamInfo::Type::Choice: {
+            auto* combo = new QComboBox(form);
+            for (const auto& choice : info.choices) combo->addItem(qs(choice));
+            widget = combo;
+            break;
+        }
+        }
+        widget->setObjectName(qs(info.name));
+        const QString tip = QStringLiteral("<b>--%1</b><br>%2<br>Default: %3%4")
+                                .arg(qs(info.name), qs(info.help).toHtmlEscaped(), qs(info.defaultText),
+                                     info.unit.empty() ? QString() : QLatin1Char(' ') + displayUnit(info.unit));
+        widget->setToolTip(tip);
+        auto* label = new QLabel(labelFor(info.name), form);
+        label->setToolTip(tip);
+        label->setBuddy(widget);
+        rows->addRow(label, widget);
+        editors_.push_back({info, widget});
+    }
+    formLayout->addStretch(1);
+    auto* scroll = new QScrollArea(this);
+    scroll->setWidget(form);
+    scroll->setWidgetResizable(true);
+    scroll->setFrameShape(QFrame::NoFrame);
+
+    runButton_->setObjectName(QStringLiteral("makeToolpathsButton"));
+    runButton_->setDefault(true);
+    resetButton_->setObjectName(QStringLiteral("resetButton"));
+    exportButton_->setObjectName(QStringLiteral("exportButton"));
+    exportButton_->setToolTip(tr("Write the programs, setup-sheet.html, job.json and the plan into a folder"));
+    connect(runButton_, &QPushButton::clicked, this, [this] { Q_EMIT jobRequested(); });
+    connect(resetButton_, &QPushButton::clicked, this, &JobPanel::resetToDefaults);
+    connect(exportButton_, &QPushButton::clicked, this, [this] { Q_EMIT exportRequested(); });
+    auto* buttons = new QHBoxLayout;
+    buttons->addWidget(runButton_, 1);
+    buttons->addWidget(resetButton_);
+
+    // The setup stepper.
+    setups_->setObjectName(QStringLiteral("setupList"));
+    setups_->setColumnCount(4);
+    setups_->setHeaderLabels({tr("#"), tr("Setup"), tr("A"), tr("Time")});
+    setups_->setRootIsDecorated(false);
+    setups_->setUniformRowHeights(true);
+    setups_->header()->setStretchLastSection(false);
+    setups_->header()->setSectionResizeMode(0, QHeaderView::ResizeToContents);
+    setups_->header()->setSectionResizeMode(1, QHeaderView::Stretch);
+    setups_->header()->setSectionResizeMode(2, QHeaderView::ResizeToContents);
+    setups_->header()->setSectionResizeMode(3, QHeaderView::ResizeToContents);
+    setups_->setMinimumHeight(120);
+    connect(setups_, &QTreeWidget::currentItemChanged, this, [this](QTreeWidgetItem* item, QTreeWidgetItem*) {
+        const int index = item != nullptr ? setups_->indexOfTopLevelItem(item) : -1;
+        previous_->setEnabled(index > 0);
+        next_->setEnabled(index >= 0 && index + 1 < setups_->topLevelItemCount());
+        showOperations(index);
+        if (index >= 0) Q_EMIT setupSelected(index);
+    });
+    previous_->setObjectName(QStringLiteral("previousSetup"));
+    next_->setObjectName(QStringLiteral("nextSetup"));
+    previous_->setArrowType(Qt::LeftArrow);
+    next_->setArrowType(Qt::RightArrow);
+    previous_->setToolTip(tr("Previous setup (the order the job is run in)"));
+    next_->setToolTip(tr("Next setup"));
+    connect(previous_, &QToolButton::clicked, this, [this] { selectSetup(selectedSetup() - 1); });
+    connect(next_, &QToolButton::clicked, this, [this] { selectSetup(selectedSetup() + 1); });
+    auto* stepper = new QHBoxLayout;
+    stepper->addWidget(new QLabel(tr("<b>Setups</b>"), this), 1);
+    stepper->addWidget(previous_);
+    stepper->addWidget(next_);
+
+    operations_->setObjectName(QStringLiteral("operationList"));
+    operations_->setColumnCount(4);
+    operations_->setHeaderLabels({tr("Operation"), tr("Tool"), tr("Feed"), tr("Cut")});
+    operations_->setRootIsDecorated(false);
+    operations_->setUniformRowHeights(true);
+    operations_->header()->setStretchLastSection(false);
+    operations_->header()->setSectionResizeMode(0, QHeaderView::Stretch);
+    operations_->header()->setSectionResizeMode(1, QHeaderView::ResizeToContents);
+    operations_->header()->setSectionResizeMode(2, QHeaderView::ResizeToContents);
+    operations_->header()->setSectionResizeMode(3, QHeaderView::ResizeToContents);
+    operations_->setMinimumHeight(70);
+
+    summary_->setObjectName(QStringLiteral("jobSummary"));
+    summary_->setWordWrap(true);
+    summary_->setTextFormat(Qt::RichText);
+    summary_->setTextInteractionFlags(Qt::TextSelectableByMouse);
+    warnings_->setObjectName(QStringLiteral("jobWarnings"));
+    warnings_->setWordWrap(true);
+    warnings_->setMinimumHeight(50);
+    warnings_->setToolTip(tr("The job's warnings; those of one setup start with its name"));
+
+    auto* results = new QWidget(this);
+    auto* resultsLayout = new QVBoxLayout(results);
+    resultsLayout->setContentsMargins(0, 0, 0, 0);
+    resultsLayout->addWidget(summary_);
+    resultsLayout->addLayout(stepper);
+    resultsLayout->addWidget(setups_, 3);
+    resultsLayout->addWidget(operations_, 2);
+    resultsLayout->addWidget(warnings_, 2);
+    resultsLayout->addWidget(exportButton_);
+
+    auto* top = new QWidget(this);
+    auto* topLayout = new QVBoxLayout(top);
+    topLayout->setContentsMargins(0, 0, 0, 0);
+    topLayout->addLayout(machineRows);
+    topLayout->addWidget(scroll, 1);
+    topLayout->addLayout(buttons);
+    auto* splitter = new QSplitter(Qt::Vertical, this);
+    splitter->addWidget(top);
+    splitter->addWidget(results);
+    splitter->setStretchFactor(0, 2);
+    splitter->setStretchFactor(1, 3);
+    splitter->setChildrenCollapsible(false);
+
+    auto* layout = new QVBoxLayout(this);
+    layout->setContentsMargins(6, 6, 6, 6);
+    layout->addWidget(splitter);
+
+    resetToDefaults();
+    clearOutcome();
+    setState(false, false, false, false);
+}
+
+QWidget* JobPanel::editor(const std::string& name) const
+{
+    for (const Editor& e : editors_)
+        if (e.info.name == name) return e.widget;
+    return nullptr;
+}
+
+void JobPanel::setEditorText(const Editor& editor, const std::string& text)
+{
+    switch (editor.info.type) {
+    case core::ParamInfo::Type::Real: {
+        auto* spin = static_cast<QDoubleSpinBox*>(editor.widget);
+        const double v = core::parseNumber(text, editor.info.name);
+        // A value finer than the editor shows widens it: the job runs with exactly it.
+        if (decimalsFor(v) > spin->decimals()) spin->setDecimals(decimalsFor(v));
+        spin->setValue(v);
+        break;
+    }
+    case core::ParamInfo::Type::Integer:
+        static_cast<QSpinBox*>(editor.widget)->setValue(static_cast<int>(core::parseNumber(text, editor.info.name)));
+        break;
+    case core::ParamInfo::Type::Boolean:
+        static_cast<QCheckBox*>(editor.widget)
+            ->setChecked(text == "true" || text == "1" || text == "yes" || text == "on");
+        break;
+    case core::ParamInfo::Type::Text: static_cast<QLineEdit*>(editor.widget)->setText(qs(text)); break;
+    case core::ParamInfo::Type::Choice: {
+        auto* combo = static_cast<QComboBox*>(editor.widget);
+        combo->setCurrentIndex(std::max(0, combo->findText(qs(text))));
+        break;
+    }
+    }
+}
+
+std::string JobPanel::editorText(const Editor& editor) const
+{
+    switch (editor.info.type) {
+    case core::ParamInfo::Type::Real: return core::formatNumber(static_cast<QDoubleSpinBox*>(editor.widget)->value());
+    case core::ParamInfo::Type::Integer: return std::to_string(static_cast<QSpinBox*>(editor.widget)->value());
+    case core::ParamInfo::Type::Boolean: return static_cast<QCheckBox*>(editor.widget)->isChecked() ? "true" : "false";
+    case core::ParamInfo::Type::Text: return static_cast<QLineEdit*>(editor.widget)->text().toStdString();
+    case core::ParamInfo::Type::Choice: return static_cast<QComboBox*>(editor.widget)->currentText().toStdString();
+    }
+    return {};
+}
+
+std::map<std::string, std::string> JobPanel::values() const
+{
+    std::map<std::string, std::string> out;
+    for (const Editor& e : editors_) out[e.info.name] = editorText(e);
+    return out;
+}
+
+cam::JobParams JobPanel::params() const
+{
+    cam::JobParams p;
+    for (const Editor& e : editors_) cam::setJobParameter(p, e.info.name, editorText(e));
+    return p;
+}
+
+bool JobPanel::setValue(const std::string& name, const std::string& text)
+{
+    for (const Editor& e : editors_) {
+        if (e.info.name != name) continue;
+        cam::JobParams check;
+        cam::setJobParameter(check, name, text);  // throws UsageError naming the range
+        setEditorText(e, text);
+        return true;
+    }
+    return false;
+}
+
+void JobPanel::resetToDefaults()
+{
+    for (const Editor& e : editors_) setEditorText(e, e.info.defaultText);
+}
+
+std::string JobPanel::machineName() const
+{
+    return machine_->isEnabled() ? machine_->currentText().toStdString() : std::string();
+}
+
+bool JobPanel::setMachine(const std::string& name)
+{
+    if (!machine_->isEnabled()) return false;
+    const int index = machine_->findText(qs(name));
+    if (index < 0) return false;
+    machine_->setCurrentIndex(index);
+    return true;
+}
+
+std::optional<gcode::Dialect> JobPanel::post() const
+{
+    const QString name = post_->currentData().toString();
+    if (name.isEmpty()) return std::nullopt;
+    return gcode::parseDialect(name.toStdString());
+}
+
+void JobPanel::setPost(const std::string& name)
+{
+    if (name.empty()) {
+        post_->setCurrentIndex(0);
+        return;
+    }
+    const gcode::Dialect d = gcode::parseDialect(name);  // throws UsageError listing the names
+    post_->setCurrentIndex(std::max(0, post_->findData(qs(std::string(gcode::dialectName(d))))));
+}
+
+void JobPanel::setState(bool hasModel, bool planning, bool running, bool hasJob)
+{
+    const bool busy = planning || running;
+    runButton_->setEnabled(hasModel && !busy);
+    runButton_->setText(planning ? tr("Planning…") : running ? tr("Making toolpaths…") : tr("Make toolpaths"));
+    runButton_->setToolTip(hasModel ? tr("Make the toolpaths of the current plan with these parameters (runs in the "
+                                         "background; plans first when there is no plan yet)")
+                                    : tr("Open a model first"));
+    exportButton_->setEnabled(hasJob && !busy);
+}
+
+void JobPanel::clearOutcome()
+{
+    outcome_ = nullptr;
+    {
+        const QSignalBlocker block(setups_);
+        setups_->clear();
+    }
+    operations_->clear();
+    warnings_->clear();
+    warnings_->hide();
+    previous_->setEnabled(false);
+    next_->setEnabled(false);
+    summary_->setText(tr("<i>No toolpaths yet: press Make toolpaths (the Plan workspace's plan is used; "
+                         "without one, the model is planned first).</i>"));
+}
+
+void JobPanel::showOutcome(const JobOutcome& outcome)
+{
+    outcome_ = &outcome;
+    const cam::Job& job = outcome.job;
+    const gcode::Dialect dialect = outcome.request.dialect;
+    summary_->setText(tr("<b>%1 programs</b>, total <b>%2</b> estimated<br>"
+                         "%3, %4, post %5; computed in %6 s")
+                          .arg(job.setups.size())
+                          .arg(duration(job.estimatedSeconds), qs(outcome.request.machine.name), qs(job.material),
+                               qs(std::string(gcode::dialectName(dialect))), qs(fixed(outcome.seconds, 1))));
+    {
+        const QSignalBlocker block(setups_);
+        setups_->clear();
+        for (std::size_t i = 0; i < job.setups.size(); ++i) {
+            const cam::Setup& s = job.setups[i];
+            const QString angle = s.kind == cam::Setup::Kind::Side ? QStringLiteral("%1°").arg(qs(fixed(s.aDeg, 0)))
+                                                                     : tr("end");
+            auto* item = new QTreeWidgetItem(setups_, {QString::number(i + 1), qs(s.name), angle,
+                                                       duration(s.estimatedSeconds)});
+            item->setToolTip(1, qs(s.title));
+            item->setTextAlignment(0, Qt::AlignRight | Qt::AlignVCenter);
+            item->setTextAlignment(2, Qt::AlignRight | Qt::AlignVCenter);
+            item->setTextAlignment(3, Qt::AlignRight | Qt::AlignVCenter);
+            if (!s.warnings.empty()) item->setIcon(1, style()->standardIcon(QStyle::SP_MessageBoxWarning));
+        }
+    }
+    warnings_->clear();
+    for (const auto& w : job.warnings) warnings_->addItem(qs(w));
+    // The job's own list already holds the setups' warnings prefixed "<name>: "; add any
+    // a setup holds that the job does not.
+    for (const cam::Setup& s : job.setups)
+        for (const auto& w : s.warnings) {
+            const QString text = qs(s.name + ": " + w);
+            if (warnings_->findItems(text, Qt::MatchExactly).isEmpty() &&
+                warnings_->findItems(qs(w), Qt::MatchExactly).isEmpty())
+                warnings_->addItem(text);
+        }
+    for (int i = 0; i < warnings_->count(); ++i)
+        warnings_->item(i)->setIcon(style()->standardIcon(QStyle::SP_MessageBoxWarning));
+    warnings_->setVisible(warnings_->count() > 0);
+    if (!job.setups.empty()) selectSetup(0);
+    else showOperations(-1);
+}
+
+int JobPanel::setupCount() const { return setups_->topLevelItemCount(); }
+
+int JobPanel::selectedSetup() const
+{
+    QTreeWidgetItem* item = setups_->currentItem();
+    return item != nullptr ? setups_->indexOfTopLevelItem(item) : -1;
+}
+
+bool JobPanel::selectSetup(int index)
+{
+    if (index < 0 || index >= setups_->topLevelItemCount()) return false;
+    QTreeWidgetItem* item = setups_->topLevelItem(index);
+    if (setups_->currentItem() == item) {
+        showOperations(index);
+        Q_EMIT setupSelected(index);  // re-shows it (e.g. after a new job with the same row)
+    } else {
+        setups_->setCurrentItem(item);
+    }
+    setups_->scrollToItem(item);
+    return true;
+}
+
+void JobPanel::showOperations(int setup)
+{
+    operations_->clear();
+    if (outcome_ == nullptr || setup < 0 || setup >= static_cast<int>(outcome_->job.setups.size())) return;
+    const cam::Setup& s = outcome_->job.setups[static_cast<std::size_t>(setup)];
+    for (std::size_t i = 0; i < s.operations.size(); ++i) {
+        const cam::Operation& op = s.operations[i];
+        const double cut = op.path.length(cam::MoveKind::Cut) + op.path.length(cam::MoveKind::Ramp);
+        auto* item = new QTreeWidgetItem(operations_, {qs(op.name), QStringLiteral("T%1").arg(op.tool.id),
+                                                       QStringLiteral("%1").arg(qs(fixed(op.feed, 0))),
+                                                       QStringLiteral("%1 m").arg(qs(fixed(cut / 1000.0, 2)))});
+        item->setIcon(0, swatch(operationColour(i)));
+        QString tip = QStringLiteral("<b>%1</b><br>T%2 %3<br>%4 rev/min, feed %5 mm/min, plunge %6 mm/min<br>"
+                                     "stepover %7 mm; %8 moves; cut %9 mm, link %10 mm, rapid %11 mm")
+                          .arg(qs(op.name).toHtmlEscaped())
+                          .arg(op.tool.id)
+                          .arg(qs(op.tool.name).toHtmlEscaped(), qs(fixed(op.rpm, 0)), qs(fixed(op.feed, 0)),
+                               qs(fixed(op.plungeFeed, 0)), qs(fixed(op.stepover, 2)), qs(count(op.path.moves.size())),
+                               qs(fixed(cut, 0)))
+                          .arg(qs(fixed(op.path.length(cam::MoveKind::Link), 0)),
+                               qs(fixed(op.path.length(cam::MoveKind::Rapid), 0)));
+        for (const auto& n : op.notes) tip += QStringLiteral("<br>%1").arg(qs(n).toHtmlEscaped());
+        for (int c = 0; c < 4; ++c) item->setToolTip(c, tip);
+        item->setTextAlignment(2, Qt::AlignRight | Qt::AlignVCenter);
+        item->setTextAlignment(3, Qt::AlignRight | Qt::AlignVCenter);
+    }
+}
+
+} // namespace fresa::app
