@@ -377,11 +377,16 @@ std::vector<FinishingInput::ToolPart> toolParts(const machine::Tool& t, double a
 
 /// Diameter and height above the tip of the tool's parts wider than its cutter (the shank
 /// from the flute length up, the holder from the stick-out up), for toolClearanceFloor.
-std::vector<std::pair<double, double>> widerParts(const machine::Tool& t)
+/// The material they are checked against is known on a grid of `cell` (its top at cell
+/// centres, from a tri-dexel of about that cell): each part is widened by a cell on every
+/// side and lowered by a cell, so what lies between the samples is cleared too (fresa
+/// verify at finer cells found slivers touched without this margin).
+std::vector<std::pair<double, double>> widerParts(const machine::Tool& t, double cell)
 {
     std::vector<std::pair<double, double>> parts;
-    if (t.shankDiameter > t.diameter + 1e-9) parts.emplace_back(t.shankDiameter, t.fluteLength);
-    if (t.holderDiameter > std::max(t.diameter, t.shankDiameter) + 1e-9) parts.emplace_back(t.holderDiameter, t.stickout);
+    if (t.shankDiameter > t.diameter + 1e-9) parts.emplace_back(t.shankDiameter + 2 * cell, std::max(0.0, t.fluteLength - cell));
+    if (t.holderDiameter > std::max(t.diameter, t.shankDiameter) + 1e-9)
+        parts.emplace_back(t.holderDiameter + 2 * cell, std::max(0.0, t.stickout - cell));
     return parts;
 }
 
@@ -391,7 +396,7 @@ std::vector<std::pair<double, double>> widerParts(const machine::Tool& t)
 /// one stepdown (the steps z-level leaves); the holder and shank must pass above it.
 void holderAwareFloor(HeightGrid& floor, const HeightGrid& top, const machine::Tool& t, double stepdown)
 {
-    const auto parts = widerParts(t);
+    const auto parts = widerParts(t, floor.cell);
     if (parts.empty()) return;
     for (int pass = 0; pass < 2; ++pass) {
         HeightGrid rest = minFilter(floor, t.diameter / 2);
@@ -923,7 +928,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         FinishingInput fi = finishingInput(sideData[k].dc.get());
         fi.region = sideMasks[k];
         fi.stockTop = topAfter;
-        fi.minTip = toolClearanceFloor(topAfter, widerParts(finish));
+        fi.minTip = toolClearanceFloor(topAfter, widerParts(finish, topAfter.cell));
         fi.floorZ = -ctx.Rs - 1;
         fi.wallDepth = std::max(params.overlap, cell);
         fi.clearanceZ = clearZ;
@@ -1045,7 +1050,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         {
             HeightGrid left = ri.floor;
             for (std::size_t i = 0; i < left.z.size(); ++i) left.z[i] = std::min(0.0, left.z[i] + ctx.roughing.stepdown);
-            fi.minTip = toolClearanceFloor(left, widerParts(finish));
+            fi.minTip = toolClearanceFloor(left, widerParts(finish, left.cell));
         }
         fi.floorZ = -moldDepth - 1;
         fi.wallDepth = std::max(params.overlap, cell);
@@ -1183,7 +1188,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
             {
                 HeightGrid left = ri.floor;
                 for (std::size_t i = 0; i < left.z.size(); ++i) left.z[i] = std::min(top.z[i], left.z[i] + ctx.roughing.stepdown);
-                fi.minTip = toolClearanceFloor(left, widerParts(finish));
+                fi.minTip = toolClearanceFloor(left, widerParts(finish, left.cell));
             }
             fi.floorZ = -ctx.L;
             fi.wallDepth = std::max(params.overlap, cell);
