@@ -6,8 +6,8 @@
 # 2. fresa_gui_check: end-to-end runs of `fresa gui --screenshot` under xvfb-run that
 #    inspect the PNG (not blank, model visible, problem highlighting visible) and the
 #    error path (exit 1, no PNG); the Plan workspace run with `--workspace plan --run
-#    --plan-set NAME=VALUE` (chart colours visible; a failing plan exits 1). Skipped
-#    (code 77) when the model is absent.
+#    --plan-set NAME=VALUE` (chart colours visible; a failing plan exits 1), and the
+#    Toolpaths workspace's scripted screenshot. Skipped (code 77) when the model is absent.
 
 file(GLOB FRESA_APP_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(fresa_app_tests ${FRESA_APP_TEST_SOURCES})
@@ -49,8 +49,13 @@ add_test(NAME app.gui.screenshot_demo
 set(moai ${PROJECT_SOURCE_DIR}/../shared/data/meshes/moai.obj)
 add_test(NAME app.gui.plan_moai COMMAND ${xvfb} ${check} plan ${fresa} ${moai} ${out}/plan)
 add_test(NAME app.gui.plan_workflow COMMAND ${xvfb} $<TARGET_FILE:fresa_gui_workflow_tests>)
+# The Toolpaths workspace's scripted screenshot (it skips without a display in the
+# offscreen run of fresa_app_tests above).
+add_test(NAME app.gui.toolpaths_screenshot
+  COMMAND ${xvfb} $<TARGET_FILE:fresa_app_tests> --gtest_filter=ToolpathsWorkspace.ScriptedScreenshot*)
 set_tests_properties(app.gui.screenshot_kitten app.gui.highlights_holes app.gui.unreadable_file
-                     app.gui.screenshot_demo app.gui.plan_moai app.gui.plan_workflow PROPERTIES
+                     app.gui.screenshot_demo app.gui.plan_moai app.gui.plan_workflow
+                     app.gui.toolpaths_screenshot PROPERTIES
   SKIP_RETURN_CODE 77
   TIMEOUT 180
   # Mesa's llvmpipe under Xvfb: software GL 4.5 core, enough for VTK's 3.2 core profile.
