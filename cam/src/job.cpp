@@ -589,6 +589,30 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         throw core::UsageError("--stepdown " + fmt(ctx.roughing.stepdown, 3) + " mm is deeper than the flutes of T" +
                                std::to_string(rough.id) + " (" + fmt(rough.fluteLength, 3) + " mm)");
 
+    // The two operations of every setup, with the tools' cutting data.
+    auto roughingOp = [&](std::string name, Toolpath path) {
+        Operation o;
+        o.name = std::move(name);
+        o.tool = rough;
+        o.rpm = ctx.roughRpm;
+        o.feed = ctx.roughFeed;
+        o.plungeFeed = ctx.roughPlunge;
+        o.path = std::move(path);
+        o.stepover = ctx.roughing.stepover * rough.diameter;
+        return o;
+    };
+    auto finishingOp = [&](std::string name, FinishingResult result) {
+        Operation o;
+        o.name = std::move(name);
+        o.tool = finish;
+        o.rpm = ctx.finishRpm;
+        o.feed = ctx.finishFeed;
+        o.plungeFeed = ctx.finishPlunge;
+        o.path = std::move(result.path);
+        o.stepover = result.stepover;
+        return o;
+    };
+
     // The stock frame (job.hpp).
     {
         const Vec3 a = plan.axis.normalized();
@@ -894,14 +918,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
             core::SubProgress rsub(sub, 0.05, 0.5);
             rr = runRoughing(ri, ctx.roughing, rsub);
         }
-        Operation ro;
-        ro.name = "roughing";
-        ro.tool = rough;
-        ro.rpm = ctx.roughRpm;
-        ro.feed = ctx.roughFeed;
-        ro.plungeFeed = ctx.roughPlunge;
-        ro.path = std::move(rr.path);
-        ro.stepover = ctx.roughing.stepover * rough.diameter;
+        Operation ro = roughingOp("roughing", std::move(rr.path));
         ro.notes = rr.warnings;
         ro.stockBefore = top;
         for (const auto& w : rr.warnings) s.warnings.push_back(w);
@@ -941,15 +958,8 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
             fr = runFinishing(fi, params.finishing, fsub);
         }
         job.dropSamples += fr.samples;
-        Operation fo;
-        fo.name = "finishing chart" + std::string(sp.charts.size() > 1 ? "s " : " ") + chartList + " (raster " +
-                  fmt(fr.rasterAngleDeg, 0) + " deg, stepover " + fmt(fr.stepover, 3) + " mm)";
-        fo.tool = finish;
-        fo.rpm = ctx.finishRpm;
-        fo.feed = ctx.finishFeed;
-        fo.plungeFeed = ctx.finishPlunge;
-        fo.path = std::move(fr.path);
-        fo.stepover = fr.stepover;
+        Operation fo = finishingOp("finishing chart" + std::string(sp.charts.size() > 1 ? "s " : " ") + chartList + " (raster " +
+                  fmt(fr.rasterAngleDeg, 0) + " deg, stepover " + fmt(fr.stepover, 3) + " mm)", std::move(fr));
         fo.stockBefore = topAfter;
         job.timings.finishing += since(t0);
         if (auto w = holderCheck(fo.path, topAfter, finish, "finishing"); !w.empty()) s.warnings.push_back(w);
@@ -1027,14 +1037,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
             rr = runRoughing(ri, ctx.roughing, rsub);
         }
         for (const auto& w : rr.warnings) m.warnings.push_back(w);
-        Operation ro;
-        ro.name = "roughing the pocket";
-        ro.tool = rough;
-        ro.rpm = ctx.roughRpm;
-        ro.feed = ctx.roughFeed;
-        ro.plungeFeed = ctx.roughPlunge;
-        ro.path = std::move(rr.path);
-        ro.stepover = ctx.roughing.stepover * rough.diameter;
+        Operation ro = roughingOp("roughing the pocket", std::move(rr.path));
         ro.stockBefore = ri.stockTop;
         // Finishing where the pocket is.
         std::vector<std::uint32_t> faces;
@@ -1064,14 +1067,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
             fr = runFinishing(fi, params.finishing, fsub);
         }
         job.dropSamples += fr.samples;
-        Operation fo;
-        fo.name = "finishing the pocket (raster " + fmt(fr.rasterAngleDeg, 0) + " deg, stepover " + fmt(fr.stepover, 3) + " mm)";
-        fo.tool = finish;
-        fo.rpm = ctx.finishRpm;
-        fo.feed = ctx.finishFeed;
-        fo.plungeFeed = ctx.finishPlunge;
-        fo.path = std::move(fr.path);
-        fo.stepover = fr.stepover;
+        Operation fo = finishingOp("finishing the pocket (raster " + fmt(fr.rasterAngleDeg, 0) + " deg, stepover " + fmt(fr.stepover, 3) + " mm)", std::move(fr));
         fo.stockBefore = ri.stockTop;
         m.operations.push_back(std::move(ro));
         m.operations.push_back(std::move(fo));
@@ -1157,14 +1153,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
                 rr = runRoughing(ri, ctx.roughing, rsub);
             }
             for (const auto& w : rr.warnings) s.warnings.push_back(w);
-            Operation ro;
-            ro.name = "roughing";
-            ro.tool = rough;
-            ro.rpm = ctx.roughRpm;
-            ro.feed = ctx.roughFeed;
-            ro.plungeFeed = ctx.roughPlunge;
-            ro.path = std::move(rr.path);
-            ro.stepover = ctx.roughing.stepover * rough.diameter;
+            Operation ro = roughingOp("roughing", std::move(rr.path));
             ro.stockBefore = top;
             job.timings.roughing += since(t0);
 
@@ -1202,15 +1191,8 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
                 fr = runFinishing(fi, params.finishing, fsub);
             }
             job.dropSamples += fr.samples;
-            Operation fo;
-            fo.name = "finishing " + std::string(topEnd ? "top" : "bottom") + " end (raster " + fmt(fr.rasterAngleDeg, 0) +
-                      " deg, stepover " + fmt(fr.stepover, 3) + " mm)";
-            fo.tool = finish;
-            fo.rpm = ctx.finishRpm;
-            fo.feed = ctx.finishFeed;
-            fo.plungeFeed = ctx.finishPlunge;
-            fo.path = std::move(fr.path);
-            fo.stepover = fr.stepover;
+            Operation fo = finishingOp("finishing " + std::string(topEnd ? "top" : "bottom") + " end (raster " + fmt(fr.rasterAngleDeg, 0) +
+                      " deg, stepover " + fmt(fr.stepover, 3) + " mm)", std::move(fr));
             fo.stockBefore = top;  // the end's roughing is not simulated: the material before it bounds the rest
             job.timings.finishing += since(t0);
             // (The end setups' holder check against the stock is not done yet: the rest
