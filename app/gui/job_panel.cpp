@@ -2,6 +2,7 @@
 #include "gui/job_panel.hpp"
 
 #include "gui/job_worker.hpp"
+#include "gui/param_editors.hpp"
 #include "gui/text_format.hpp"
 
 #include "fresa/core/error.hpp"
@@ -55,40 +56,9 @@ std::map<std::string, QString> groupOfParameter()
     return group;
 }
 
-/// Fewest decimals (1..10) that show `v` exactly as the C-locale text it parses from.
-int decimalsFor(double v)
-{
-    if (!std::isfinite(v)) return 1;
-    for (int d = 1; d < 10; ++d) {
-        const double scale = std::pow(10.0, d);
-        if (std::abs(std::round(v * scale) / scale - v) <= 1e-12 * std::max(1.0, std::abs(v))) return d;
-    }
-    return 10;
-}
 
-double parseDefault(const core::ParamInfo& info)
-{
-    try {
-        return core::parseNumber(info.defaultText, info.name);
-    } catch (const core::Error&) {
-        return std::isfinite(info.min) ? info.min : 0.0;
-    }
-}
 
-QString displayUnit(const std::string& unit)
-{
-    if (unit == "deg") return QStringLiteral("°");
-    return qs(unit);
-}
 
-/// "grid-cell" -> "Grid cell".
-QString labelFor(const std::string& name)
-{
-    QString label = qs(name);
-    label.replace(QLatin1Char('-'), QLatin1Char(' '));
-    if (!label.isEmpty()) label[0] = label[0].toUpper();
-    return label;
-}
 
 QIcon swatch(core::Rgba c)
 {
@@ -102,12 +72,6 @@ QIcon swatch(core::Rgba c)
     return QIcon(pixmap);
 }
 
-QLocale numberLocale()
-{
-    QLocale c = QLocale::c();
-    c.setNumberOptions(QLocale::OmitGroupSeparator | QLocale::RejectGroupSeparator);
-    return c;
-}
 
 /// "1 h 05 min", "12.5 min", "40 s".
 QString duration(double seconds)
@@ -163,7 +127,6 @@ JobPanel::JobPanel(const std::filesystem::path& resources, QWidget* parent)
     const auto groups = groupOfParameter();
     QString currentGroup;
     QFormLayout* rows = nullptr;
-    const QLocale locale = numberLocale();
     for (const core::ParamInfo& info : infos_) {
         const auto found = groups.find(info.name);
         const QString group = found != groups.end() ? found->second : tr("Other");
@@ -176,54 +139,7 @@ JobPanel::JobPanel(const std::filesystem::path& resources, QWidget* parent)
             formLayout->addWidget(box);
             currentGroup = group;
         }
-        QWidget* widget = nullptr;
-        switch (info.type) {
-        case core::ParamInfo::Type::Real: {
-            auto* spin = new QDoubleSpinBox(form);
-            spin->setLocale(locale);
-            const double value = parseDefault(info);
-            const double lo = std::isfinite(info.min) ? info.min : -1e9;
-            const double hi = std::isfinite(info.max) ? info.max : 1e9;
-            // Enough decimals for the default and both ends of the range: a maximum such as
-            // 359.999 deg shown with 2 decimals would round to 360, a value the job rejects.
-            spin->setDecimals(std::max({2, decimalsFor(value), decimalsFor(lo), decimalsFor(hi)}));
-            spin->setRange(lo, hi);
-            // A tenth of the default's order of magnitude, or a tenth of the range's for 0.
-            const double magnitude = value != 0.0 ? std::abs(value) : (hi - lo) / 10.0;
-            spin->setSingleStep(std::max(std::pow(10.0, std::floor(std::log10(magnitude)) - 1.0),
-                                         std::pow(10.0, -spin->decimals())));
-            if (!info.unit.empty()) spin->setSuffix(QLatin1Char(' ') + displayUnit(info.unit));
-            widget = spin;
-            break;
-        }
-        case core::ParamInfo::Type::Integer: {
-            auto* spin = new QSpinBox(form);
-            spin->setLocale(locale);
-            spin->setRange(std::isfinite(info.min) ? static_cast<int>(std::max(info.min, double(INT_MIN))) : INT_MIN,
-                           std::isfinite(info.max) ? static_cast<int>(std::min(info.max, double(INT_MAX))) : INT_MAX);
-            if (!info.unit.empty()) spin->setSuffix(QLatin1Char(' ') + displayUnit(info.unit));
-            widget = spin;
-            break;
-        }
-        case core::ParamInfo::Type::Boolean: widget = new QCheckBox(form); break;
-        case core::ParamInfo::Type::Text: widget = new QLineEdit(form); break;
-        case core::ParamInfo::Type::Choice: {
-            auto* combo = new QComboBox(form);
-            for (const auto& choice : info.choices) combo->addItem(qs(choice));
-            widget = combo;
-            break;
-        }
-        }
-        widget->setObjectName(qs(info.name));
-        const QString tip = QStringLiteral("<b>--%1</b><br>%2<br>Default: %3%4")
-                                .arg(qs(info.name), qs(info.help).toHtmlEscaped(), qs(info.defaultText),
-                                     info.unit.empty() ? QString() : QLatin1Char(' ') + displayUnit(info.unit));
-        widget->setToolTip(tip);
-        auto* label = new QLabel(labelFor(info.name), form);
-        label->setToolTip(tip);
-        label->setBuddy(widget);
-        rows->addRow(label, widget);
-        editors_.push_back({info, widget});
+        editors_.push_back(addParamEditor(info, form, rows));
     }
     formLayout->addStretch(1);
     auto* scroll = new QScrollArea(this);
@@ -335,56 +251,18 @@ QWidget* JobPanel::editor(const std::string& name) const
     return nullptr;
 }
 
-void JobPanel::setEditorText(const Editor& editor, const std::string& text)
-{
-    switch (editor.info.type) {
-    case core::ParamInfo::Type::Real: {
-        auto* spin = static_cast<QDoubleSpinBox*>(editor.widget);
-        const double v = core::parseNumber(text, editor.info.name);
-        // A value finer than the editor shows widens it: the job runs with exactly it.
-        if (decimalsFor(v) > spin->decimals()) spin->setDecimals(decimalsFor(v));
-        spin->setValue(v);
-        break;
-    }
-    case core::ParamInfo::Type::Integer:
-        static_cast<QSpinBox*>(editor.widget)->setValue(static_cast<int>(core::parseNumber(text, editor.info.name)));
-        break;
-    case core::ParamInfo::Type::Boolean:
-        static_cast<QCheckBox*>(editor.widget)
-            ->setChecked(text == "true" || text == "1" || text == "yes" || text == "on");
-        break;
-    case core::ParamInfo::Type::Text: static_cast<QLineEdit*>(editor.widget)->setText(qs(text)); break;
-    case core::ParamInfo::Type::Choice: {
-        auto* combo = static_cast<QComboBox*>(editor.widget);
-        combo->setCurrentIndex(std::max(0, combo->findText(qs(text))));
-        break;
-    }
-    }
-}
-
-std::string JobPanel::editorText(const Editor& editor) const
-{
-    switch (editor.info.type) {
-    case core::ParamInfo::Type::Real: return core::formatNumber(static_cast<QDoubleSpinBox*>(editor.widget)->value());
-    case core::ParamInfo::Type::Integer: return std::to_string(static_cast<QSpinBox*>(editor.widget)->value());
-    case core::ParamInfo::Type::Boolean: return static_cast<QCheckBox*>(editor.widget)->isChecked() ? "true" : "false";
-    case core::ParamInfo::Type::Text: return static_cast<QLineEdit*>(editor.widget)->text().toStdString();
-    case core::ParamInfo::Type::Choice: return static_cast<QComboBox*>(editor.widget)->currentText().toStdString();
-    }
-    return {};
-}
 
 std::map<std::string, std::string> JobPanel::values() const
 {
     std::map<std::string, std::string> out;
-    for (const Editor& e : editors_) out[e.info.name] = editorText(e);
+    for (const Editor& e : editors_) out[e.info.name] = paramEditorText(e);
     return out;
 }
 
 cam::JobParams JobPanel::params() const
 {
     cam::JobParams p;
-    for (const Editor& e : editors_) cam::setJobParameter(p, e.info.name, editorText(e));
+    for (const Editor& e : editors_) cam::setJobParameter(p, e.info.name, paramEditorText(e));
     return p;
 }
 
@@ -394,7 +272,7 @@ bool JobPanel::setValue(const std::string& name, const std::string& text)
         if (e.info.name != name) continue;
         cam::JobParams check;
         cam::setJobParameter(check, name, text);  // throws UsageError naming the range
-        setEditorText(e, text);
+        setParamEditorText(e, text);
         return true;
     }
     return false;
@@ -402,7 +280,7 @@ bool JobPanel::setValue(const std::string& name, const std::string& text)
 
 void JobPanel::resetToDefaults()
 {
-    for (const Editor& e : editors_) setEditorText(e, e.info.defaultText);
+    for (const Editor& e : editors_) setParamEditorText(e, e.info.defaultText);
 }
 
 std::string JobPanel::machineName() const

@@ -8,6 +8,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #pragma once
 
+#include "gui/param_editors.hpp"
+
 #include "fresa/cam/job.hpp"
 #include "fresa/core/params.hpp"
 #include "fresa/gcode/post.hpp"
@@ -91,12 +93,7 @@ Q_SIGNALS:
     void setupSelected(int index);
 
 private:
-    struct Editor {
-        core::ParamInfo info;
-        QWidget* widget = nullptr;
-    };
-    void setEditorText(const Editor& editor, const std::string& text);
-    std::string editorText(const Editor& editor) const;
+    using Editor = ParamEditor;
     void showOperations(int setup);
 
     std::filesystem::path resources_;

@@ -2,6 +2,7 @@
 #include "gui/plan_panel.hpp"
 
 #include "gui/plan_worker.hpp"
+#include "gui/param_editors.hpp"
 #include "gui/text_format.hpp"
 
 #include "fresa/core/error.hpp"
@@ -55,40 +56,10 @@ std::map<std::string, QString> stepOfParameter()
     return step;
 }
 
-/// Fewest decimals (1..10) that show `v` exactly as the C-locale text it parses from.
-int decimalsFor(double v)
-{
-    if (!std::isfinite(v)) return 1;
-    for (int d = 1; d < 10; ++d) {
-        const double scale = std::pow(10.0, d);
-        if (std::abs(std::round(v * scale) / scale - v) <= 1e-12 * std::max(1.0, std::abs(v))) return d;
-    }
-    return 10;
-}
 
-double parseDefault(const core::ParamInfo& info)
-{
-    try {
-        return core::parseNumber(info.defaultText, info.name);
-    } catch (const core::Error&) {
-        return std::isfinite(info.min) ? info.min : 0.0;
-    }
-}
 
-QString displayUnit(const std::string& unit)
-{
-    if (unit == "deg") return QStringLiteral("°");
-    return qs(unit);
-}
 
 /// Pretty row label from the flag name: "stock-diameter" -> "Stock diameter".
-QString labelFor(const std::string& name)
-{
-    QString label = qs(name);
-    label.replace(QLatin1Char('-'), QLatin1Char(' '));
-    if (!label.isEmpty()) label[0] = label[0].toUpper();
-    return label;
-}
 
 QIcon swatch(core::Rgba c)
 {
@@ -102,12 +73,6 @@ QIcon swatch(core::Rgba c)
     return QIcon(pixmap);
 }
 
-QLocale numberLocale()
-{
-    QLocale c = QLocale::c();
-    c.setNumberOptions(QLocale::OmitGroupSeparator | QLocale::RejectGroupSeparator);
-    return c;
-}
 
 } // namespace
 
@@ -125,7 +90,6 @@ PlanPanel::PlanPanel(QWidget* parent)
     const auto steps = stepOfParameter();
     QString currentStep;
     QFormLayout* rows = nullptr;
-    const QLocale locale = numberLocale();
     for (const core::ParamInfo& info : infos_) {
         const auto found = steps.find(info.name);
         const QString step = found != steps.end() ? found->second : tr("Other");
@@ -138,54 +102,7 @@ PlanPanel::PlanPanel(QWidget* parent)
             formLayout->addWidget(group);
             currentStep = step;
         }
-        QWidget* widget = nullptr;
-        switch (info.type) {
-        case core::ParamInfo::Type::Real: {
-            auto* spin = new QDoubleSpinBox(form);
-            spin->setLocale(locale);
-            const double value = parseDefault(info);
-            const double lo = std::isfinite(info.min) ? info.min : -1e9;
-            const double hi = std::isfinite(info.max) ? info.max : 1e9;
-            spin->setDecimals(std::max({2, decimalsFor(value), decimalsFor(lo)}));
-            spin->setRange(lo, hi);
-            // A step of a tenth of the default's order of magnitude (1 for 60 mm, 0.01 for
-            // 0.5), or a hundredth of the range for a zero default.
-            const double magnitude = value != 0.0 ? std::abs(value) : (hi - lo) / 10.0;
-            const double step = std::max(std::pow(10.0, std::floor(std::log10(magnitude)) - 1.0),
-                                         std::pow(10.0, -spin->decimals()));
-            spin->setSingleStep(step);
-            if (!info.unit.empty()) spin->setSuffix(QLatin1Char(' ') + displayUnit(info.unit));
-            widget = spin;
-            break;
-        }
-        case core::ParamInfo::Type::Integer: {
-            auto* spin = new QSpinBox(form);
-            spin->setLocale(locale);
-            spin->setRange(std::isfinite(info.min) ? static_cast<int>(std::max(info.min, double(INT_MIN))) : INT_MIN,
-                           std::isfinite(info.max) ? static_cast<int>(std::min(info.max, double(INT_MAX))) : INT_MAX);
-            if (!info.unit.empty()) spin->setSuffix(QLatin1Char(' ') + displayUnit(info.unit));
-            widget = spin;
-            break;
-        }
-        case core::ParamInfo::Type::Boolean: widget = new QCheckBox(form); break;
-        case core::ParamInfo::Type::Text: widget = new QLineEdit(form); break;
-        case core::ParamInfo::Type::Choice: {
-            auto* combo = new QComboBox(form);
-            for (const auto& choice : info.choices) combo->addItem(qs(choice));
-            widget = combo;
-            break;
-        }
-        }
-        widget->setObjectName(qs(info.name));
-        const QString tip = QStringLiteral("<b>--%1</b><br>%2<br>Default: %3%4")
-                                .arg(qs(info.name), qs(info.help).toHtmlEscaped(), qs(info.defaultText),
-                                     info.unit.empty() ? QString() : QLatin1Char(' ') + displayUnit(info.unit));
-        widget->setToolTip(tip);
-        auto* label = new QLabel(labelFor(info.name), form);
-        label->setToolTip(tip);
-        label->setBuddy(widget);
-        rows->addRow(label, widget);
-        editors_.push_back({info, widget});
+        editors_.push_back(addParamEditor(info, form, rows));
     }
     formLayout->addStretch(1);
     auto* scroll = new QScrollArea(this);
@@ -281,57 +198,18 @@ QWidget* PlanPanel::editor(const std::string& name) const
     return nullptr;
 }
 
-void PlanPanel::setEditorText(const Editor& editor, const std::string& text)
-{
-    switch (editor.info.type) {
-    case core::ParamInfo::Type::Real: {
-        auto* spin = static_cast<QDoubleSpinBox*>(editor.widget);
-        const double v = core::parseNumber(text, editor.info.name);
-        // A value finer than the editor shows (a scripted override) widens it, so the
-        // plan runs with exactly the value given.
-        if (decimalsFor(v) > spin->decimals()) spin->setDecimals(decimalsFor(v));
-        spin->setValue(v);
-        break;
-    }
-    case core::ParamInfo::Type::Integer:
-        static_cast<QSpinBox*>(editor.widget)->setValue(static_cast<int>(core::parseNumber(text, editor.info.name)));
-        break;
-    case core::ParamInfo::Type::Boolean:
-        static_cast<QCheckBox*>(editor.widget)
-            ->setChecked(text == "true" || text == "1" || text == "yes" || text == "on");
-        break;
-    case core::ParamInfo::Type::Text: static_cast<QLineEdit*>(editor.widget)->setText(qs(text)); break;
-    case core::ParamInfo::Type::Choice: {
-        auto* combo = static_cast<QComboBox*>(editor.widget);
-        combo->setCurrentIndex(std::max(0, combo->findText(qs(text))));
-        break;
-    }
-    }
-}
-
-std::string PlanPanel::editorText(const Editor& editor) const
-{
-    switch (editor.info.type) {
-    case core::ParamInfo::Type::Real: return core::formatNumber(static_cast<QDoubleSpinBox*>(editor.widget)->value());
-    case core::ParamInfo::Type::Integer: return std::to_string(static_cast<QSpinBox*>(editor.widget)->value());
-    case core::ParamInfo::Type::Boolean: return static_cast<QCheckBox*>(editor.widget)->isChecked() ? "true" : "false";
-    case core::ParamInfo::Type::Text: return static_cast<QLineEdit*>(editor.widget)->text().toStdString();
-    case core::ParamInfo::Type::Choice: return static_cast<QComboBox*>(editor.widget)->currentText().toStdString();
-    }
-    return {};
-}
 
 std::map<std::string, std::string> PlanPanel::values() const
 {
     std::map<std::string, std::string> out;
-    for (const Editor& e : editors_) out[e.info.name] = editorText(e);
+    for (const Editor& e : editors_) out[e.info.name] = paramEditorText(e);
     return out;
 }
 
 cam::PlanParams PlanPanel::params() const
 {
     cam::PlanParams p;
-    for (const Editor& e : editors_) cam::setPlanParameter(p, e.info.name, editorText(e));
+    for (const Editor& e : editors_) cam::setPlanParameter(p, e.info.name, paramEditorText(e));
     return p;
 }
 
@@ -341,7 +219,7 @@ bool PlanPanel::setValue(const std::string& name, const std::string& text)
         if (e.info.name != name) continue;
         cam::PlanParams check;
         cam::setPlanParameter(check, name, text);  // throws UsageError naming the range
-        setEditorText(e, text);
+        setParamEditorText(e, text);
         return true;
     }
     return false;
@@ -349,7 +227,7 @@ bool PlanPanel::setValue(const std::string& name, const std::string& text)
 
 void PlanPanel::resetToDefaults()
 {
-    for (const Editor& e : editors_) setEditorText(e, e.info.defaultText);
+    for (const Editor& e : editors_) setParamEditorText(e, e.info.defaultText);
 }
 
 void PlanPanel::setState(bool hasModel, bool running)

@@ -6,6 +6,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #pragma once
 
+#include "gui/param_editors.hpp"
+
 #include "fresa/cam/plan.hpp"
 #include "fresa/core/params.hpp"
 
@@ -63,12 +65,7 @@ Q_SIGNALS:
     void colouringChanged(bool saliency);
 
 private:
-    struct Editor {
-        core::ParamInfo info;
-        QWidget* widget = nullptr;
-    };
-    void setEditorText(const Editor& editor, const std::string& text);
-    std::string editorText(const Editor& editor) const;
+    using Editor = ParamEditor;
 
     std::vector<core::ParamInfo> infos_;
     std::vector<Editor> editors_;

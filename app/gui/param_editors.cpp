@@ -1,0 +1,160 @@
+// Fresa app — parameter editors (see param_editors.hpp).
+// SPDX-License-Identifier: GPL-3.0-or-later
+#include "gui/param_editors.hpp"
+
+#include "fresa/core/error.hpp"
+
+#include <QCheckBox>
+#include <QComboBox>
+#include <QDoubleSpinBox>
+#include <QFormLayout>
+#include <QLabel>
+#include <QLineEdit>
+#include <QLocale>
+#include <QSpinBox>
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+
+namespace fresa::app {
+namespace {
+
+QString qs(const std::string& s) { return QString::fromStdString(s); }
+
+/// Fewest decimals (1..10) that show `v` exactly as the C-locale text it parses from.
+int decimalsFor(double v)
+{
+    if (!std::isfinite(v)) return 1;
+    for (int d = 1; d < 10; ++d) {
+        const double scale = std::pow(10.0, d);
+        if (std::abs(std::round(v * scale) / scale - v) <= 1e-12 * std::max(1.0, std::abs(v))) return d;
+    }
+    return 10;
+}
+
+double parseDefault(const core::ParamInfo& info)
+{
+    try {
+        return core::parseNumber(info.defaultText, info.name);
+    } catch (const core::Error&) {
+        return std::isfinite(info.min) ? info.min : 0.0;
+    }
+}
+
+QLocale numberLocale()
+{
+    QLocale c = QLocale::c();
+    c.setNumberOptions(QLocale::OmitGroupSeparator | QLocale::RejectGroupSeparator);
+    return c;
+}
+
+} // namespace
+
+QString displayUnit(const std::string& unit)
+{
+    if (unit == "deg") return QStringLiteral("°");
+    return qs(unit);
+}
+
+QString parameterLabel(const std::string& name)
+{
+    QString label = qs(name);
+    label.replace(QLatin1Char('-'), QLatin1Char(' '));
+    if (!label.isEmpty()) label[0] = label[0].toUpper();
+    return label;
+}
+
+ParamEditor addParamEditor(const core::ParamInfo& info, QWidget* parent, QFormLayout* rows)
+{
+    // The C locale: the GUI shows and reads numbers as the CLI and the files write them.
+    const QLocale locale = numberLocale();
+    QWidget* widget = nullptr;
+    switch (info.type) {
+    case core::ParamInfo::Type::Real: {
+        auto* spin = new QDoubleSpinBox(parent);
+        spin->setLocale(locale);
+        const double value = parseDefault(info);
+        const double lo = std::isfinite(info.min) ? info.min : -1e9;
+        const double hi = std::isfinite(info.max) ? info.max : 1e9;
+        // Enough decimals for the default and both ends of the range: a maximum such as
+        // 359.999 deg shown with 2 decimals would round to 360, a value the table rejects.
+        spin->setDecimals(std::max({2, decimalsFor(value), decimalsFor(lo), decimalsFor(hi)}));
+        spin->setRange(lo, hi);
+        // A step of a tenth of the default's order of magnitude (1 for 60 mm, 0.01 for
+        // 0.5), or of the range's for a zero default.
+        const double magnitude = value != 0.0 ? std::abs(value) : (hi - lo) / 10.0;
+        spin->setSingleStep(std::max(std::pow(10.0, std::floor(std::log10(magnitude)) - 1.0),
+                                     std::pow(10.0, -spin->decimals())));
+        if (!info.unit.empty()) spin->setSuffix(QLatin1Char(' ') + displayUnit(info.unit));
+        widget = spin;
+        break;
+    }
+    case core::ParamInfo::Type::Integer: {
+        auto* spin = new QSpinBox(parent);
+        spin->setLocale(locale);
+        spin->setRange(std::isfinite(info.min) ? static_cast<int>(std::max(info.min, double(INT_MIN))) : INT_MIN,
+                       std::isfinite(info.max) ? static_cast<int>(std::min(info.max, double(INT_MAX))) : INT_MAX);
+        if (!info.unit.empty()) spin->setSuffix(QLatin1Char(' ') + displayUnit(info.unit));
+        widget = spin;
+        break;
+    }
+    case core::ParamInfo::Type::Boolean: widget = new QCheckBox(parent); break;
+    case core::ParamInfo::Type::Text: widget = new QLineEdit(parent); break;
+    case core::ParamInfo::Type::Choice: {
+        auto* combo = new QComboBox(parent);
+        for (const auto& choice : info.choices) combo->addItem(qs(choice));
+        widget = combo;
+        break;
+    }
+    }
+    widget->setObjectName(qs(info.name));
+    const QString tip = QStringLiteral("<b>--%1</b><br>%2<br>Default: %3%4")
+                            .arg(qs(info.name), qs(info.help).toHtmlEscaped(), qs(info.defaultText),
+                                 info.unit.empty() ? QString() : QLatin1Char(' ') + displayUnit(info.unit));
+    widget->setToolTip(tip);
+    auto* label = new QLabel(parameterLabel(info.name), parent);
+    label->setToolTip(tip);
+    label->setBuddy(widget);
+    rows->addRow(label, widget);
+    return {info, widget};
+}
+
+void setParamEditorText(const ParamEditor& editor, const std::string& text)
+{
+    switch (editor.info.type) {
+    case core::ParamInfo::Type::Real: {
+        auto* spin = static_cast<QDoubleSpinBox*>(editor.widget);
+        const double v = core::parseNumber(text, editor.info.name);
+        if (decimalsFor(v) > spin->decimals()) spin->setDecimals(decimalsFor(v));
+        spin->setValue(v);
+        break;
+    }
+    case core::ParamInfo::Type::Integer:
+        static_cast<QSpinBox*>(editor.widget)->setValue(static_cast<int>(core::parseNumber(text, editor.info.name)));
+        break;
+    case core::ParamInfo::Type::Boolean:
+        static_cast<QCheckBox*>(editor.widget)->setChecked(text == "true" || text == "1" || text == "yes" || text == "on");
+        break;
+    case core::ParamInfo::Type::Text: static_cast<QLineEdit*>(editor.widget)->setText(qs(text)); break;
+    case core::ParamInfo::Type::Choice: {
+        auto* combo = static_cast<QComboBox*>(editor.widget);
+        combo->setCurrentIndex(std::max(0, combo->findText(qs(text))));
+        break;
+    }
+    }
+}
+
+std::string paramEditorText(const ParamEditor& editor)
+{
+    switch (editor.info.type) {
+    case core::ParamInfo::Type::Real: return core::formatNumber(static_cast<QDoubleSpinBox*>(editor.widget)->value());
+    case core::ParamInfo::Type::Integer: return std::to_string(static_cast<QSpinBox*>(editor.widget)->value());
+    case core::ParamInfo::Type::Boolean: return static_cast<QCheckBox*>(editor.widget)->isChecked() ? "true" : "false";
+    case core::ParamInfo::Type::Text: return static_cast<QLineEdit*>(editor.widget)->text().toStdString();
+    case core::ParamInfo::Type::Choice: return static_cast<QComboBox*>(editor.widget)->currentText().toStdString();
+    }
+    return {};
+}
+
+} // namespace fresa::app

@@ -1,0 +1,42 @@
+// Fresa app — one editor widget per declared parameter (core::ParamInfo), shared by the
+// Plan and Toolpaths panels: the widget follows the type (Real -> QDoubleSpinBox with the
+// unit as suffix and the declared range, Integer -> QSpinBox, Boolean -> QCheckBox,
+// Text -> QLineEdit, Choice -> QComboBox), the tooltip gives the CLI flag, the help and
+// the default, and values go in and out as the C-locale text the ParamTables parse.
+// SPDX-License-Identifier: GPL-3.0-or-later
+#pragma once
+
+#include "fresa/core/params.hpp"
+
+#include <QString>
+
+#include <string>
+
+class QFormLayout;
+class QWidget;
+
+namespace fresa::app {
+
+struct ParamEditor {
+    core::ParamInfo info;
+    QWidget* widget = nullptr;  ///< object name = the parameter's name
+};
+
+/// Creates the editor of `info` (parent `parent`) and adds it with its label as a row of
+/// `rows`. The value is not set: call setParamEditorText (e.g. with info.defaultText).
+ParamEditor addParamEditor(const core::ParamInfo& info, QWidget* parent, QFormLayout* rows);
+
+/// Shows `text` (C locale). A real finer than the editor shows widens its decimals, so a
+/// scripted value is used exactly. Throws core::UsageError when a number does not parse.
+void setParamEditorText(const ParamEditor& editor, const std::string& text);
+
+/// The editor's value as C-locale text.
+std::string paramEditorText(const ParamEditor& editor);
+
+/// "grid-cell" -> "Grid cell".
+QString parameterLabel(const std::string& name);
+
+/// "deg" -> "°"; other units as they are.
+QString displayUnit(const std::string& unit);
+
+} // namespace fresa::app
