@@ -13,6 +13,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <map>
@@ -613,6 +614,20 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         return o;
     };
 
+    // The finishing raster of a region, with the job's wall depth, into [from, 1] of `sub`.
+    auto finishRegion = [&](FinishingInput& fi, double clearanceZ, const std::array<double, 3>& cov, core::Progress& sub,
+                            double from) {
+        fi.wallDepth = std::max(params.overlap, params.gridCell);
+        fi.clearanceZ = clearanceZ;
+        fi.covXX = cov[0];
+        fi.covXY = cov[1];
+        fi.covYY = cov[2];
+        core::SubProgress fsub(sub, from, 1.0);
+        FinishingResult fr = runFinishing(fi, params.finishing, fsub);
+        job.dropSamples += fr.samples;
+        return fr;
+    };
+
     // The stock frame (job.hpp).
     {
         const Vec3 a = plan.axis.normalized();
@@ -947,17 +962,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         fi.stockTop = topAfter;
         fi.minTip = toolClearanceFloor(topAfter, widerParts(finish, topAfter.cell));
         fi.floorZ = -ctx.Rs - 1;
-        fi.wallDepth = std::max(params.overlap, cell);
-        fi.clearanceZ = clearZ;
-        fi.covXX = sideCov[k][0];
-        fi.covXY = sideCov[k][1];
-        fi.covYY = sideCov[k][2];
-        FinishingResult fr;
-        {
-            core::SubProgress fsub(sub, 0.55, 1.0);
-            fr = runFinishing(fi, params.finishing, fsub);
-        }
-        job.dropSamples += fr.samples;
+        FinishingResult fr = finishRegion(fi, clearZ, sideCov[k], sub, 0.55);
         Operation fo = finishingOp("finishing chart" + std::string(sp.charts.size() > 1 ? "s " : " ") + chartList + " (raster " +
                   fmt(fr.rasterAngleDeg, 0) + " deg, stepover " + fmt(fr.stepover, 3) + " mm)", std::move(fr));
         fo.stockBefore = topAfter;
@@ -1056,17 +1061,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
             fi.minTip = toolClearanceFloor(left, widerParts(finish, left.cell));
         }
         fi.floorZ = -moldDepth - 1;
-        fi.wallDepth = std::max(params.overlap, cell);
-        fi.clearanceZ = params.clearance;
-        fi.covXX = cov[0];
-        fi.covXY = cov[1];
-        fi.covYY = cov[2];
-        FinishingResult fr;
-        {
-            core::SubProgress fsub(sub, 0.5, 1.0);
-            fr = runFinishing(fi, params.finishing, fsub);
-        }
-        job.dropSamples += fr.samples;
+        FinishingResult fr = finishRegion(fi, params.clearance, {cov[0], cov[1], cov[2]}, sub, 0.5);
         Operation fo = finishingOp("finishing the pocket (raster " + fmt(fr.rasterAngleDeg, 0) + " deg, stepover " + fmt(fr.stepover, 3) + " mm)", std::move(fr));
         fo.stockBefore = ri.stockTop;
         m.operations.push_back(std::move(ro));
@@ -1180,17 +1175,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
                 fi.minTip = toolClearanceFloor(left, widerParts(finish, left.cell));
             }
             fi.floorZ = -ctx.L;
-            fi.wallDepth = std::max(params.overlap, cell);
-            fi.clearanceZ = params.clearance;
-            fi.covXX = cov[0];
-            fi.covXY = cov[1];
-            fi.covYY = cov[2];
-            FinishingResult fr;
-            {
-                core::SubProgress fsub(sub, 0.55, 1.0);
-                fr = runFinishing(fi, params.finishing, fsub);
-            }
-            job.dropSamples += fr.samples;
+            FinishingResult fr = finishRegion(fi, params.clearance, {cov[0], cov[1], cov[2]}, sub, 0.55);
             Operation fo = finishingOp("finishing " + std::string(topEnd ? "top" : "bottom") + " end (raster " + fmt(fr.rasterAngleDeg, 0) +
                       " deg, stepover " + fmt(fr.stepover, 3) + " mm)", std::move(fr));
             fo.stockBefore = top;  // the end's roughing is not simulated: the material before it bounds the rest

@@ -5,6 +5,8 @@
 #include "fresa/core/error.hpp"
 #include "fresa/core/io.hpp"
 
+#include "text_files.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -42,20 +44,7 @@ std::string duration(double seconds)
     return buf;
 }
 
-std::string html(const std::string& text)
-{
-    std::string out;
-    for (char c : text) {
-        switch (c) {
-        case '<': out += "&lt;"; break;
-        case '>': out += "&gt;"; break;
-        case '&': out += "&amp;"; break;
-        case '"': out += "&quot;"; break;
-        default: out += c;
-        }
-    }
-    return out;
-}
+std::string html(const std::string& text) { return detail::htmlEscape(text); }
 
 const char* kindName(Setup::Kind k)
 {

@@ -6,6 +6,8 @@
 #include "fresa/core/hash.hpp"
 #include "fresa/core/io.hpp"
 
+#include "text_files.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -60,19 +62,8 @@ JobPlan readJobPlan(const std::filesystem::path& planDir)
         throw core::InputError(planDir, "not a plan folder: plan.json is missing (run `fresa plan MODEL -o DIR` first)");
     if (!std::filesystem::is_regular_file(segFile))
         throw core::InputError(planDir, "segmentation.ply is missing from the plan folder");
-    std::string text;
-    {
-        std::ifstream in(planFile, std::ios::binary);
-        std::ostringstream ss;
-        ss << in.rdbuf();
-        text = ss.str();
-    }
-    nlohmann::json j;
-    try {
-        j = nlohmann::json::parse(text);
-    } catch (const nlohmann::json::parse_error& e) {
-        throw core::InputError(planFile, std::string("not valid JSON: ") + e.what());
-    }
+    const std::string text = detail::readText(planFile);
+    const nlohmann::json j = detail::parseJson(text, planFile);
     JobPlan out;
     out.planSha256 = core::sha256Hex(text);
     try {

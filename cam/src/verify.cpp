@@ -8,6 +8,8 @@
 #include "fresa/core/io.hpp"
 #include "fresa/gcode/interpreter.hpp"
 
+#include "text_files.hpp"
+
 #include <nlohmann/json.hpp>
 #include <png.h>
 
@@ -109,19 +111,8 @@ VerifyInput readVerifyInput(const std::filesystem::path& jobDir, const std::file
     const auto jobFile = jobDir / "job.json";
     if (!std::filesystem::is_regular_file(jobFile))
         throw core::InputError(jobDir, "not a job folder: job.json is missing (run `fresa job MODEL -o DIR` first)");
-    std::string text;
-    {
-        std::ifstream in(jobFile, std::ios::binary);
-        std::ostringstream ss;
-        ss << in.rdbuf();
-        text = ss.str();
-    }
-    nlohmann::json j;
-    try {
-        j = nlohmann::json::parse(text);
-    } catch (const nlohmann::json::parse_error& e) {
-        throw core::InputError(jobFile, std::string("not valid JSON: ") + e.what());
-    }
+    const std::string text = detail::readText(jobFile);
+    const nlohmann::json j = detail::parseJson(text, jobFile);
     VerifyInput in;
     Eigen::Matrix3d R;
     Vec3 centre, offset;
@@ -752,20 +743,7 @@ nlohmann::ordered_json vecJson(const Vec3& v) { return {std::round(v.x() * 1e4) 
 
 double r6(double v) { return std::round(v * 1e6) / 1e6; }
 
-std::string html(const std::string& text)
-{
-    std::string out;
-    for (char c : text) {
-        switch (c) {
-        case '<': out += "&lt;"; break;
-        case '>': out += "&gt;"; break;
-        case '&': out += "&amp;"; break;
-        case '"': out += "&quot;"; break;
-        default: out += c;
-        }
-    }
-    return out;
-}
+std::string html(const std::string& text) { return detail::htmlEscape(text); }
 
 /// Where on the stock a point is, in words: x along the axis and the angle round it.
 std::string placeOf(const Vec3& p)
