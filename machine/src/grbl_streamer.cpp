@@ -212,6 +212,8 @@ void GrblStreamer::sendRealtime(Realtime command)
     const char c = static_cast<char>(command);
     writeBytes(std::string_view(&c, 1));
     if (command == Realtime::StatusQuery) {
+        // A report that answers a query sent after a continue's '~' shows its effect.
+        if (continueSent_ && !statusOutstanding_) continueQueried_ = true;
         statusOutstanding_ = true;
         lastStatusRequest_ = clock_();
     }
@@ -252,6 +254,7 @@ void GrblStreamer::startJob(std::vector<StreamLine> lines)
     idleSeenAfterLastAck_ = false;
     resetSent_ = false;
     errorResumable_ = false;
+    continueSent_ = continueQueried_ = false;
     setState(StreamState::Running);
     sendStep();
 }
@@ -265,9 +268,20 @@ void GrblStreamer::pause()
 
 void GrblStreamer::resume()
 {
+    if (heldByController()) {
+        continueSent_ = true;
+        continueQueried_ = false;
+        sendRealtime(Realtime::CycleStart);
+        return;
+    }
     if (state_ != StreamState::Paused) return;
     sendRealtime(Realtime::CycleStart);
     setState(StreamState::Running);
+}
+
+bool GrblStreamer::heldByController() const noexcept
+{
+    return state_ == StreamState::Running && !continueSent_ && tracker_.status().state == MachineState::Hold;
 }
 
 void GrblStreamer::resumeAfterError()
@@ -553,6 +567,7 @@ void GrblStreamer::handleLine(const std::string& raw)
 
     if (const auto* r = std::get_if<StatusReport>(&msg)) {
         statusOutstanding_ = false;
+        if (continueQueried_) continueSent_ = continueQueried_ = false;
         const MachineStatus& s = tracker_.update(*r);
         if (pending_.empty() && r->state == MachineState::Idle) idleSeenAfterLastAck_ = true;
         // GRBL may hold fewer bytes than announced (grblHAL's ring keeps one slot free):

@@ -163,8 +163,15 @@ void SimGrbl::advance(std::chrono::steady_clock::duration dt)
                         state_ == MachineState::Check;
     if (!moving) return;
     double wall = std::chrono::duration<double>(dt).count() * config_.speedup;
-    while (wall > 0 && !blocks_.empty()) {
+    while (!blocks_.empty()) {
         Block& b = blocks_.front();
+        if (b.pause) { // M0 reached: hold until cycle start
+            blocks_.pop_front();
+            state_ = MachineState::Hold;
+            subState_ = 0;
+            return;
+        }
+        if (wall <= 0) break;
         const double factor = (b.rapid ? ovRapid_ : ovFeed_) / 100.0;
         const double left = b.duration - b.done;
         const double take = std::min(left, wall * factor);
@@ -769,28 +776,44 @@ int SimGrbl::executeGcode(const std::string& line, bool jog)
         return plan(*nonModal == 28 ? g28_ : g30_, true, config_.rapidRate, -1);
     }
 
-    int mode = jog ? 1 : (motion ? *motion : motion_);
-    if (!jog && motion) motion_ = *motion;
-    if (!anyAxis) return kOk; // "G1 F1200": sets the mode, moves nothing (GRBL accepts it)
-    if (mode == 80) return 31;
-    if (g53 && mode != 0 && mode != 1) return 30;
-    std::array<double, 6> target = planned_;
-    for (std::size_t a = 0; a < 6; ++a) {
-        if (!axis[a]) continue;
-        const double v = *axis[a] * linearScale(a);
-        if (g53)
-            target[a] = v;
-        else
-            target[a] = jogAbsolute ? v + off[a] : planned_[a] + v;
+    const auto move = [&]() -> int {
+        int mode = jog ? 1 : (motion ? *motion : motion_);
+        if (!jog && motion) motion_ = *motion;
+        if (!anyAxis) return kOk; // "G1 F1200": sets the mode, moves nothing (GRBL accepts it)
+        if (mode == 80) return 31;
+        if (g53 && mode != 0 && mode != 1) return 30;
+        std::array<double, 6> target = planned_;
+        for (std::size_t a = 0; a < 6; ++a) {
+            if (!axis[a]) continue;
+            const double v = *axis[a] * linearScale(a);
+            if (g53)
+                target[a] = v;
+            else
+                target[a] = jogAbsolute ? v + off[a] : planned_[a] + v;
+        }
+        if (mode == 0) return plan(target, true, config_.rapidRate, -1);
+        double rate = jog ? *f * unit : feed_ * unit;
+        if (!jog && inverseTime_) {
+            if (!f) return 22;
+            return plan(target, false, 0, 60.0 / *f);
+        }
+        if (rate <= 0) return 22;
+        return plan(target, false, rate, -1);
+    };
+    const int result = move();
+    // M0 (program pause) takes effect after the block's motion, once the planner has run
+    // everything before it: GRBL then holds (Hold:0) until a cycle start. Check mode and
+    // M1 (optional stop, off in GRBL's default build) do not pause.
+    const bool programPause = std::find(mcodes.begin(), mcodes.end(), 0) != mcodes.end();
+    if (result == kOk && !jog && programPause && !checkMode_) {
+        Block b;
+        b.start = b.end = planned_;
+        b.pause = true;
+        b.lineNumber = n ? static_cast<std::int64_t>(*n) : -1;
+        blocks_.push_back(b);
+        if (state_ == MachineState::Idle) state_ = MachineState::Run;
     }
-    if (mode == 0) return plan(target, true, config_.rapidRate, -1);
-    double rate = jog ? *f * unit : feed_ * unit;
-    if (!jog && inverseTime_) {
-        if (!f) return 22;
-        return plan(target, false, 0, 60.0 / *f);
-    }
-    if (rate <= 0) return 22;
-    return plan(target, false, rate, -1);
+    return result;
 }
 
 } // namespace fresa::machine

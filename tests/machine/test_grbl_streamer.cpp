@@ -359,3 +359,37 @@ TEST(GrblSim, DetectsASenderThatOverCountsTheBuffer)
     EXPECT_GT(rig.sim.overflowBytes(), 0u);
     EXPECT_NE(rig.sim.receivedLines(), texts(program));
 }
+
+TEST(GrblStreamer, ProgramPauseM0HoldsUntilTheOperatorContinues)
+{
+    // A manual tool change as Fresa's posts write it: M5, M0, then the next tool's moves.
+    const std::string text = "G21 G90 G94\nG1 X10 F600\nM5\n(MSG, change to tool T3)\nM0\nS16000 M3\nG1 X20\n"
+                             "G1 Y5\nM30\n";
+    Rig rig(fastSim(), {});
+    rig.streamer.startJob(prepareProgram(text, "m0.nc"));
+    int holds = 0;
+    const auto deadline = rig.sim.now() + 120s;
+    while (rig.streamer.poll() && rig.sim.now() < deadline) {
+        if (!rig.streamer.heldByController()) continue;
+        ++holds;
+        // Held at the M0: the move before it is done, the one after has not started.
+        EXPECT_NEAR(rig.sim.position()[0], 10.0, 1e-9);
+        EXPECT_EQ(rig.sim.state(), MachineState::Hold);
+        EXPECT_EQ(rig.streamer.state(), StreamState::Running);
+        rig.streamer.resume();
+        EXPECT_FALSE(rig.streamer.heldByController()); // until a new report shows a new hold
+    }
+    EXPECT_EQ(holds, 1);
+    EXPECT_EQ(rig.streamer.state(), StreamState::Finished) << rig.streamer.stats().message;
+    EXPECT_NEAR(rig.sim.position()[0], 20.0, 1e-9);
+    EXPECT_NEAR(rig.sim.position()[1], 5.0, 1e-9);
+
+    // A hold the sender asked for is not the controller's.
+    Rig user(fastSim(), {});
+    user.streamer.startJob(prepareProgram(makeProgram(200), "p.nc"));
+    for (int i = 0; i < 50; ++i) user.streamer.poll();
+    user.streamer.pause();
+    for (int i = 0; i < 50; ++i) user.streamer.poll();
+    EXPECT_EQ(user.sim.state(), MachineState::Hold);
+    EXPECT_FALSE(user.streamer.heldByController());
+}

@@ -236,8 +236,14 @@ public:
     void startJob(std::vector<StreamLine> lines);
     /// Feed hold ('!'); Running -> Paused. No-op in other states.
     void pause();
-    /// Cycle start ('~'); Paused -> Running.
+    /// Cycle start ('~'): Paused -> Running; or, while heldByController(), lets the
+    /// controller go on after an M0 program pause (a manual tool change) or a hold from the
+    /// machine's own button. No-op in other states.
     void resume();
+    /// True while the job is Running but the controller holds (Hold in its last status
+    /// report) without pause() having asked for it: an M0 in the program, or the machine's
+    /// feed-hold button. False again from resume() until a status report shows a new hold.
+    bool heldByController() const noexcept;
     /// After Error from an error:N reply (the GUI asked "continue?"): cycle start if a hold
     /// was sent, then stream on from the next unsent line. core::UsageError in other states.
     void resumeAfterError();
@@ -335,6 +341,8 @@ private:
     bool idleSeenAfterLastAck_ = false;
     bool resetSent_ = false;
     bool errorResumable_ = false;
+    bool continueSent_ = false;    ///< resume() sent '~' for a controller hold
+    bool continueQueried_ = false; ///< a status query went out after it; its report clears both
     int welcomeCount_ = 0;
     std::vector<std::string> lines_; ///< scratch for readStep
 };
