@@ -56,10 +56,17 @@ const std::vector<Command>& commands()
          "Writes the demo figurine that ships with Fresa (resources/demo/figurine.stl is this "
          "command's output with the defaults).",
          core::demoFigurineParamTable().infos(), &runDemoModel},
-        {"send", "stream a G-code file to a GRBL/grblHAL controller", "fresa send FILE --port SPEC [options]",
-         "Streams FILE (character counting) to the controller at SPEC: a serial device, a pty path or "
-         "tcp:HOST:PORT. --check runs it through $C and reports every error line without cutting. "
-         "Writes a job log (JSON Lines) as it goes; Ctrl-C holds and stops cleanly.",
+        {"send", "stream G-code files to a GRBL/grblHAL controller",
+         "fresa send FILE... (--port SPEC | --tcp HOST:PORT) [options]",
+         "Streams the FILEs in order (character counting) to the controller at SPEC: a serial device, a pty "
+         "path or tcp:HOST:PORT. Before connecting, every file is checked against --machine (travel, A limits) "
+         "and refused when it does not fit; after connecting, against the controller's axes and, with soft "
+         "limits on, its travel and work offset. Between files, and at every M0 (a manual tool change), it "
+         "shows the instructions and waits for Enter on stdin ('stop' or a closed stdin stops). --check runs "
+         "the files through $C and reports every error line without cutting; --check-first cuts only after a "
+         "clean check. --from-line N resumes the first file at line N with the units, modes, feed, spindle and "
+         "position rebuilt. Writes a job log (JSON Lines) as it goes; Ctrl-C holds and stops cleanly. UCCNC "
+         "machines (the Stepcraft profile) are refused: load the job folder in UCCNC instead.",
          sendParams(), &runSend},
         {"controller-sim", "run the simulated GRBL/grblHAL controller", "fresa controller-sim [--pty | --tcp PORT] [options]",
          "Serves a simulated controller on a pseudo-terminal or 127.0.0.1:PORT and prints where; stops on "

@@ -512,21 +512,13 @@ std::string holderCheck(const Toolpath& path, const HeightGrid& top, const machi
     return out;
 }
 
-gcode::MotionLimits limitsOf(const machine::MachineProfile& m)
-{
-    gcode::MotionLimits l;
-    l.maxRate = {m.x.maxFeed, m.y.maxFeed, m.z.maxFeed, m.a.maxFeed};
-    l.maxAccel = {m.x.maxAccel, m.y.maxAccel, m.z.maxAccel, m.a.maxAccel};
-    return l;
-}
-
 /// Program run time by the motion planner, on the program's own text read back.
 double estimateSeconds(const gcode::Program& program, const machine::MachineProfile& m)
 {
     const std::string text = gcode::post(program, gcode::Dialect::LinuxCnc, {});
     const gcode::ParseResult parsed = gcode::parse(text, "estimate");
     const gcode::InterpretResult moves = gcode::interpret(parsed, {});
-    return gcode::estimateTime(moves.moves, limitsOf(m)).totalSeconds;
+    return gcode::estimateTime(moves.moves, machine::motionLimits(m)).totalSeconds;
 }
 
 } // namespace

@@ -231,6 +231,17 @@ void GrblStreamer::setRxBufferSize(int bytes)
     params_.rxBufferSize = bytes;
 }
 
+void GrblStreamer::setParams(const StreamerParams& params)
+{
+    if (jobActive()) throw core::UsageError("streamer: the parameters cannot change while a job runs");
+    if (params.readTimeoutMs < 0) throw core::UsageError("streamer: read timeout must be >= 0 ms");
+    if (params.statusIntervalMs < 0) throw core::UsageError("streamer: status interval must be >= 0 ms");
+    if (params.linkTimeoutMs < 0) throw core::UsageError("streamer: link timeout must be >= 0 ms");
+    const int rx = params_.rxBufferSize;
+    params_ = params;
+    params_.rxBufferSize = rx;
+}
+
 void GrblStreamer::startJob(std::vector<StreamLine> lines)
 {
     if (jobActive() || state_ == StreamState::Disconnected)

@@ -49,8 +49,11 @@ void readTravelSettings(const std::vector<GrblMessage>& settings, ControllerFact
 {
     for (const auto& m : settings)
         if (const auto* s = std::get_if<SettingMessage>(&m))
+        {
             if (s->number && *s->number >= 130 && *s->number <= 132 && s->numeric && *s->numeric > 0)
                 facts.maxTravel[static_cast<std::size_t>(*s->number - 130)] = *s->numeric;
+            if (s->number && *s->number == 20 && s->numeric) facts.softLimits = *s->numeric != 0;
+        }
 }
 
 PreflightReport preflight(const gcode::InterpretResult& program, const MachineProfile& profile,
@@ -145,7 +148,7 @@ PreflightReport preflight(const gcode::InterpretResult& program, const MachinePr
             refuse.push_back({Sev::Refuse, firstA,
                               "the program turns A, but the controller has no A axis (it reports axes " +
                                   facts.axisLetters + ")"});
-        if (facts.workOffset) {
+        if (facts.workOffset && facts.softLimits) {
             for (std::size_t i = 0; i < 3; ++i) {
                 if (!facts.maxTravel[i] || static_cast<int>(i) >= facts.workOffset->count) continue;
                 const double wco = (*facts.workOffset)[static_cast<int>(i)];

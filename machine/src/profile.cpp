@@ -33,6 +33,14 @@ LinearAxis readLinear(const Reader& r, const json& axes, const std::string& path
 
 } // namespace
 
+gcode::MotionLimits motionLimits(const MachineProfile& m)
+{
+    gcode::MotionLimits l;
+    l.maxRate = {m.x.maxFeed, m.y.maxFeed, m.z.maxFeed, m.a.maxFeed};
+    l.maxAccel = {m.x.maxAccel, m.y.maxAccel, m.z.maxAccel, m.a.maxAccel};
+    return l;
+}
+
 const std::vector<std::string>& knownControllers()
 {
     static const std::vector<std::string> names{"uccnc", "grblhal", "grbl", "linuxcnc"};

@@ -609,6 +609,9 @@ int SimGrbl::executeGcode(const std::string& line, bool jog)
                 newUnits = gi;
             } else if (integral && (gi == 90 || gi == 91)) {
                 newDistance = gi;
+            } else if (near(g, 91.1)) {
+                // Arc IJK distance incremental: GRBL's only (and default) arc mode; G90.1
+                // is not supported (error:20, below).
             } else if (integral && (gi == 93 || gi == 94)) {
                 newFeedMode = gi;
             } else if (integral && gi >= 54 && gi <= 59) {

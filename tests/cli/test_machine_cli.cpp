@@ -187,3 +187,110 @@ TEST(MachineCli, SendOverTcpAndUsageErrors)
     EXPECT_EQ(r.exitCode, 1) << r.output;
     EXPECT_NE(r.output.find("missing.nc"), std::string::npos) << r.output;
 }
+
+TEST(MachineCli, SeveralFilesWithAToolChangePauseAndTheOperatorsAnswers)
+{
+    if (!sendIsRegistered()) GTEST_SKIP() << "send/controller-sim are not registered in this fresa build";
+    TempDir dir;
+    const fs::path a = dir / "01-side.nc", b = dir / "02-end.nc";
+    std::ofstream(a) << "(Program: 01-side.nc)\n(Clamp the stock in the chuck)\nG21 G90 G94\nG0 Z10\nG1 X5 F1200\n"
+                        "M5\n(MSG, change to tool T3 Ball 1 mm)\nM0\nS12000 M3\nG1 X10 A30\nM5\n";
+    std::ofstream(b) << "(Program: 02-end.nc)\n(Mount the part in the mold)\nG21 G90 G94\nG0 Z10\nG1 Y5 F1200\nM5\n";
+    const fs::path answers = dir / "answers.txt";
+    std::ofstream(answers) << "\n\n"; // continue after the M0, then start the second program
+    BackgroundSim sim({"--pty", "--speedup", "500"});
+    ASSERT_EQ(sim.firstLine().rfind("pty ", 0), 0u) << sim.firstLine();
+    const std::string port = sim.firstLine().substr(4);
+    RunResult r = run("send " + q(a) + " " + q(b) + " --port " + port + " --log " + q(dir / "j.joblog") + " < " +
+                      q(answers));
+    EXPECT_EQ(r.exitCode, 0) << r.output;
+    EXPECT_NE(r.output.find("program paused (M0, line 8): change to tool T3 Ball 1 mm"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("next program 2 of 2"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("(Mount the part in the mold)"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("sent " + a.string()), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("sent " + b.string()), std::string::npos) << r.output;
+    const auto s = fresa::machine::readJobLog((dir / "j.joblog").string());
+    EXPECT_EQ(s.jobs, 2u);
+    EXPECT_EQ(s.endState.value_or(""), "Finished");
+
+    // Nobody at the machine (stdin closed): the pause stops the job, with where to resume.
+    std::this_thread::sleep_for(50ms);
+    r = run("send " + q(a) + " --port " + port + " --log " + q(dir / "k.joblog") + " < /dev/null");
+    EXPECT_EQ(r.exitCode, 1) << r.output;
+    EXPECT_NE(r.output.find("no operator input"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("--from-line"), std::string::npos) << r.output;
+}
+
+TEST(MachineCli, ResumeFromALineSendsThePreambleThenTheRest)
+{
+    if (!sendIsRegistered()) GTEST_SKIP() << "send/controller-sim are not registered in this fresa build";
+    TempDir dir;
+    const fs::path prog = dir / "p.nc";
+    std::ofstream(prog) << program(40); // line 1 comment, 2 modes, 3 feed, 4.. moves
+    BackgroundSim sim({"--pty", "--speedup", "500"});
+    ASSERT_EQ(sim.firstLine().rfind("pty ", 0), 0u) << sim.firstLine();
+    const fs::path log = dir / "r.joblog";
+    // The program has no rapid to take a safe height from: the operator gives one.
+    const RunResult r = run("send " + q(prog) + " --port " + sim.firstLine().substr(4) +
+                            " --from-line 30 --resume-safe-z 5 --log " + q(log));
+    EXPECT_EQ(r.exitCode, 0) << r.output;
+    EXPECT_NE(r.output.find("resuming " + prog.string() + " at line 30"), std::string::npos) << r.output;
+    const auto s = fresa::machine::readJobLog(log.string());
+    EXPECT_EQ(s.endState.value_or(""), "Finished");
+    // Lines 30..44 (14 moves and M5) after the preamble; the preamble is numbered 29.
+    EXPECT_EQ(s.lastAcknowledgedSourceLine, 44);
+    std::ifstream in(log);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_NE(text.find("\"text\":\"G0Z5\""), std::string::npos);
+    EXPECT_EQ(text.find("\"line\":4,"), std::string::npos) << "line 4 was sent again";
+    EXPECT_NE(text.find("\"line\":30,"), std::string::npos);
+}
+
+TEST(MachineCli, RefusesWhatTheMachineCannotRun)
+{
+    if (!sendIsRegistered()) GTEST_SKIP() << "send/controller-sim are not registered in this fresa build";
+    TempDir dir;
+    const fs::path prog = dir / "p.nc";
+    std::ofstream(prog) << program(5);
+    // The Stepcraft is driven by UCCNC: send points to the job folder instead.
+    RunResult r = run("send " + q(prog) + " --port /dev/pts/999 --machine stepcraft-2840-4th-axis");
+    EXPECT_EQ(r.exitCode, 2) << r.output;
+    EXPECT_NE(r.output.find("UCCNC"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("setup-sheet.html"), std::string::npos) << r.output;
+    // A program posted for UCCNC is refused before connecting.
+    const fs::path tap = dir / "01-side.tap";
+    std::ofstream(tap) << "(Program: 01-side.tap)\n(Fresa G-code for UCCNC, mm and degrees)\nG21\nG0 Z5\nM30\n";
+    r = run("send " + q(tap) + " --port /dev/pts/999");
+    EXPECT_EQ(r.exitCode, 1) << r.output;
+    EXPECT_NE(r.output.find("--post grblhal"), std::string::npos) << r.output;
+    // A program wider than the machine's travel (600 mm in X) never starts.
+    const fs::path wide = dir / "wide.nc";
+    std::ofstream(wide) << "G21 G90\nG0 Z5\nG0 X-400\nG1 X300 F1000\n";
+    r = run("send " + q(wide) + " --port /dev/pts/999");
+    EXPECT_EQ(r.exitCode, 1) << r.output;
+    EXPECT_NE(r.output.find("X spans 700 mm"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("wide.nc:4:"), std::string::npos) << r.output;
+}
+
+TEST(MachineCli, CheckFirstCutsOnlyAfterACleanCheck)
+{
+    if (!sendIsRegistered()) GTEST_SKIP() << "send/controller-sim are not registered in this fresa build";
+    TempDir dir;
+    const fs::path bad = dir / "bad.nc", good = dir / "good.nc";
+    std::ofstream(bad) << "G21 G90\nG0 Z5\nG1 F3000\nG1 X1\nG5 X2\nG1 Y3\nM5\n";
+    std::ofstream(good) << program(20);
+    BackgroundSim sim({"--pty", "--speedup", "500"});
+    ASSERT_EQ(sim.firstLine().rfind("pty ", 0), 0u) << sim.firstLine();
+    const std::string port = sim.firstLine().substr(4);
+    RunResult r = run("send " + q(bad) + " --port " + port + " --check-first --log " + q(dir / "b.joblog"));
+    EXPECT_EQ(r.exitCode, 1) << r.output;
+    EXPECT_NE(r.output.find("line 5 'G5X2'"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("nothing was cut"), std::string::npos) << r.output;
+    std::this_thread::sleep_for(50ms);
+    r = run("send " + q(good) + " --port " + port + " --check-first --log " + q(dir / "g.joblog"));
+    EXPECT_EQ(r.exitCode, 0) << r.output;
+    EXPECT_NE(r.output.find("check passed: sending for real"), std::string::npos) << r.output;
+    const auto s = fresa::machine::readJobLog((dir / "g.joblog").string());
+    EXPECT_EQ(s.jobs, 2u); // the check pass, then the real one
+    EXPECT_EQ(s.endState.value_or(""), "Finished");
+}

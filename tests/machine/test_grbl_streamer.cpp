@@ -326,6 +326,8 @@ TEST(GrblSim, ParserErrorsAndCheckMode)
     ASSERT_TRUE(s.awaitWelcome());
     EXPECT_EQ(s.runCommand("G1 X10").errorCode, 22); // no feed yet
     EXPECT_EQ(s.runCommand("G5 X1").errorCode, 20);  // unsupported G code
+    EXPECT_TRUE(s.runCommand("G17 G90 G91.1 G94").ok); // GRBL's arc mode, as Fresa's posts write it
+    EXPECT_EQ(s.runCommand("G90.1").errorCode, 20);    // absolute arc centres: not in GRBL
     EXPECT_EQ(s.runCommand("G1 X1..2 F10").errorCode, 2);
     EXPECT_EQ(s.runCommand("G0 G1 X1").errorCode, 21);
     EXPECT_EQ(s.runCommand("G0 X1 X2").errorCode, 25);

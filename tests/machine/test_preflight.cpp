@@ -83,9 +83,16 @@ TEST(Preflight, UsesTheControllersWorkOffsetAndSoftLimitTravel)
     (*f.workOffset)[0] = -300; // work X 0 at machine X -300
     (*f.workOffset)[1] = -200;
     (*f.workOffset)[2] = -60;  // work Z 0 at machine Z -60
-    const std::vector<GrblMessage> settings{parseGrblLine("$130=600.000"), parseGrblLine("$131=400.000"),
-                                            parseGrblLine("$132=100.000"), parseGrblLine("$110=4000.000")};
+    std::vector<GrblMessage> settings{parseGrblLine("$20=0"), parseGrblLine("$130=600.000"),
+                                      parseGrblLine("$131=400.000"), parseGrblLine("$132=100.000"),
+                                      parseGrblLine("$110=4000.000")};
     readTravelSettings(settings, f);
+    EXPECT_FALSE(f.softLimits);
+    // Without soft limits the machine position counts from power-on: nothing to check.
+    EXPECT_TRUE(check("G21 G90\nG0 Z30\nG1 Z-50 F300\nG0 Z30\n", grblhal(), f).fits());
+    settings.front() = parseGrblLine("$20=1");
+    readTravelSettings(settings, f);
+    EXPECT_TRUE(f.softLimits);
     ASSERT_TRUE(f.maxTravel[2].has_value());
     EXPECT_DOUBLE_EQ(*f.maxTravel[2], 100.0);
     // Z +30 in work coordinates is machine -30: inside. Z -50 is machine -110: beyond $132.

@@ -267,6 +267,10 @@ public:
     ControllerInfo identify(std::chrono::milliseconds timeout = std::chrono::seconds(5));
     /// Sets the RX buffer size used for counting (bytes, >= 2). Only while no job is active.
     void setRxBufferSize(int bytes);
+    /// Replaces the parameters (e.g. no stop on error for a $C check pass). Only while no
+    /// job is active (core::UsageError otherwise, and for values out of range). The RX
+    /// buffer size stays the one in use (identify() or setRxBufferSize() may have set it).
+    void setParams(const StreamerParams& params);
 
     // --- the step machine ------------------------------------------------------------------
     /// One step: send what fits, read for at most readTimeoutMs, process every complete

@@ -12,10 +12,12 @@
 //    the profile's travel: no work offset can make it fit;
 //  - A words for a controller without an A axis (its $I [AXS:] line lists the axes);
 //  - A outside [minAngle, maxAngle] of a rotary axis that is not continuous;
-//  - when the controller is connected and reported its work offset (WCO) and its max
-//    travel settings ($130..$132): a move whose machine position leaves [-travel, 0].
-//    GRBL's soft limits assume this negative machine space (homing at the positive end),
-//    so this is exactly the check the controller would make mid-job with ALARM:2.
+//  - when the controller is connected, has soft limits on ($20=1, which GRBL allows only
+//    with homing), and reported its work offset (WCO) and max travel ($130..$132): a move
+//    whose machine position leaves [-travel, 0]. GRBL's soft limits assume this negative
+//    machine space (homing at the positive end), so this is exactly the check the
+//    controller would make mid-job with ALARM:2. Without soft limits the machine
+//    coordinates count from wherever it was switched on, and say nothing.
 // Warnings (Severity::Warn): feeds above the axis' maximum (the controller caps them, the
 // estimated time is then optimistic), spindle speeds outside the profile's range.
 #pragma once
@@ -43,6 +45,7 @@ struct ControllerFacts {
     std::string axisLetters;               ///< from $I [AXS:] (grblHAL), e.g. "XYZA"; "" = unknown
     std::optional<AxisVector> workOffset;  ///< WCO from a status report, mm / deg
     std::array<std::optional<double>, 3> maxTravel{}; ///< $130, $131, $132, mm
+    bool softLimits = false;               ///< $20=1
 };
 
 struct PreflightReport {
@@ -61,7 +64,8 @@ struct PreflightReport {
 PreflightReport preflight(const gcode::InterpretResult& program, const MachineProfile& profile,
                           const ControllerFacts& facts = {});
 
-/// Reads the facts from `$$` replies: $130..$132 (max travel, mm). Other lines are ignored.
+/// Reads the facts from `$$` replies: $20 (soft limits) and $130..$132 (max travel, mm).
+/// Other lines are ignored.
 void readTravelSettings(const std::vector<GrblMessage>& settings, ControllerFacts& facts);
 
 } // namespace fresa::machine

@@ -16,6 +16,8 @@
 // [0, travel] with Z = 0 at the table surface and +Z up.
 #pragma once
 
+#include "fresa/gcode/time_estimate.hpp"
+
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -70,6 +72,10 @@ struct MachineProfile {
     ToolChangePosition toolChange;
     std::string notes;        ///< where the numbers come from and what to measure
 };
+
+/// The profile's feeds and accelerations as the time estimator's limits (gcode::estimateTime):
+/// max rate and acceleration per axis X Y Z A; the other fields keep their defaults.
+gcode::MotionLimits motionLimits(const MachineProfile& profile);
 
 /// The controller and post names accepted in a profile.
 const std::vector<std::string>& knownControllers();

@@ -12,7 +12,7 @@
 //   buffer is full is dropped and counted as an overflow (real GRBL corrupts the line);
 //   real-time bytes are picked out before the buffer and never take space in it;
 // - a line parser for G0/G1 (G2/G3 move straight to their end point), G4, G10 L2/L20,
-//   G17-G19, G20/G21, G28/G30 (+ .1), G53, G54-G59, G80, G90/G91, G92/G92.1, G93/G94,
+//   G17-G19, G20/G21, G28/G30 (+ .1), G53, G54-G59, G80, G90/G91, G91.1, G92/G92.1, G93/G94,
 //   M0-M9 (M0 pauses: Hold:0 until cycle start), M30, F S T N P L I J K R, axis words of
 //   the configured axes (XYZA by default),
 //   answering ok or error:N (1 expected letter, 2 bad number, 20 unsupported, 21 modal
