@@ -17,6 +17,7 @@ struct GuiParams {
     std::string planSet;  ///< repeatable; read from the parsed flags in order
     std::string jobSet;   ///< repeatable, like planSet
     int setup = 0;
+    bool machineSim = false;
 };
 
 const core::ParamTable<GuiParams>& guiTable()
@@ -25,13 +26,15 @@ const core::ParamTable<GuiParams>& guiTable()
         {"open", &GuiParams::open, "model file to open"},
         {"screenshot", &GuiParams::screenshot, "render the window to this PNG file and exit"},
         {"size", &GuiParams::size, "window size in pixels, WIDTHxHEIGHT"},
-        {"workspace", &GuiParams::workspace, "workspace to show", {"", "model", "plan", "toolpaths"}},
+        {"workspace", &GuiParams::workspace, "workspace to show", {"", "model", "plan", "toolpaths", "machine"}},
         {"run", &GuiParams::run,
          "run the workspace's main action and wait for it (plan; toolpaths: the plan, then the toolpaths)"},
         {"plan-set", &GuiParams::planSet, "NAME=VALUE: a plan parameter for --run (repeatable)"},
         {"job-set", &GuiParams::jobSet, "NAME=VALUE: a job parameter for --run in the toolpaths workspace (repeatable)"},
         {"setup", &GuiParams::setup, "", 0, 999,
          "with --workspace toolpaths --run: the setup (1-based) shown for the screenshot; 0 the first"},
+        {"machine-sim", &GuiParams::machineSim,
+         "connect the Machine workspace to the built-in simulated controller at start"},
     };
     return t;
 }
@@ -59,6 +62,7 @@ int runGuiCommand(const std::vector<std::string>& words, const GuiLauncher& gui)
     options.workspace = p.workspace;
     options.runPlan = p.run;
     options.setup = p.setup;
+    options.machineSim = p.machineSim;
     for (const auto& [name, value] : args.flags) {
         if (name != "plan-set" && name != "job-set") continue;
         const auto eq = value.find('=');

@@ -2,6 +2,7 @@
 #include "gui/gui.hpp"
 
 #include "gui/job_panel.hpp"
+#include "gui/machine_panel.hpp"
 #include "gui/main_window.hpp"
 #include "gui/model_view.hpp"
 #include "gui/plan_panel.hpp"
@@ -57,8 +58,9 @@ std::string applyOptions(MainWindow& window, const GuiOptions& options)
     if (options.workspace == "model") workspace = MainWindow::Workspace::Model;
     else if (options.workspace == "plan") workspace = MainWindow::Workspace::Plan;
     else if (options.workspace == "toolpaths") workspace = MainWindow::Workspace::Toolpaths;
+    else if (options.workspace == "machine") workspace = MainWindow::Workspace::Machine;
     else if (!options.workspace.empty())
-        return "--workspace: '" + options.workspace + "' is not one of model, plan, toolpaths";
+        return "--workspace: '" + options.workspace + "' is not one of model, plan, toolpaths, machine";
     if (options.runPlan && options.openFile.empty()) return "--run needs a model to open (--open FILE)";
     if (options.setup < 0) return "--setup: expected a setup number from 1";
     if (options.setup > 0 && !(options.runPlan && workspace == MainWindow::Workspace::Toolpaths))
@@ -80,6 +82,7 @@ std::string applyOptions(MainWindow& window, const GuiOptions& options)
         }
     }
     window.setWorkspace(workspace);
+    if (options.machineSim) window.machinePanel()->connectSimulator();
     return {};
 }
 
@@ -101,7 +104,14 @@ int runScreenshot(QApplication& app, const GuiOptions& options)
     }
 
     int exitCode = 0;
-    auto capture = [&] {
+    // The screenshot waits for the workspace's content and, with --machine-sim, for the
+    // simulator's first position report (work and machine coordinates in the DRO).
+    bool contentReady = false;
+    bool machineReady = !options.machineSim;
+    bool captured = false;
+    auto grabNow = [&] {
+        if (!contentReady || !machineReady || captured) return;
+        captured = true;
         // Two event-loop rounds after the model is on screen: the dock and the tree have
         // their final sizes and the GL view has been exposed once.
         QTimer::singleShot(300, &window, [&] {
@@ -114,6 +124,23 @@ int runScreenshot(QApplication& app, const GuiOptions& options)
             app.exit(exitCode);
         });
     };
+    auto capture = [&] {
+        contentReady = true;
+        grabNow();
+    };
+    if (options.machineSim) {
+        MachinePanel* machine = window.machinePanel();
+        QObject::connect(machine, &MachinePanel::statusShown, &window, [&, machine] {
+            if (!machine->snapshot().status.wpos || !machine->snapshot().status.mpos) return;
+            machineReady = true;
+            grabNow();
+        });
+        QObject::connect(&machine->worker(), &MachineWorker::connectFailed, &window, [&](const QString& message) {
+            std::fprintf(stderr, "fresa: --machine-sim: %s\n", message.toStdString().c_str());
+            exitCode = 1;
+            app.exit(1);
+        });
+    }
     QObject::connect(&window, &MainWindow::modelShown, &window, [&](const QString&) {
         if (runsToolpaths(options)) window.startJob();
         else if (options.runPlan) window.startPlan();

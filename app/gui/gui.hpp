@@ -13,7 +13,8 @@ struct GuiOptions {
     std::string screenshot;   ///< if set: render the window, save this PNG, exit
     int width = 1400;         ///< window size in pixels
     int height = 900;
-    /// Workspace shown at start: "" or "model" (the mesh check), "plan", "toolpaths".
+    /// Workspace shown at start: "" or "model" (the mesh check), "plan", "toolpaths",
+    /// "machine".
     /// Another name makes runGui print an error and return 2.
     std::string workspace;
     /// After the model is open, run the plan (with the Plan panel's defaults plus
@@ -34,6 +35,10 @@ struct GuiOptions {
     /// NN- prefix) the view shows for the screenshot; 0: the first. A number beyond the
     /// job's setups prints an error and gives exit code 2.
     int setup = 0;
+    /// Connect the Machine workspace to the built-in simulated controller at start; in
+    /// screenshot mode the screenshot waits for its first position report (exit code 1
+    /// when the connection fails).
+    bool machineSim = false;
 };
 
 /// Runs the Qt application. Returns the process exit code (0 ok, 1 bad input such as an

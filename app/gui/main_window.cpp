@@ -5,6 +5,7 @@
 
 #include "gui/check_panel.hpp"
 #include "gui/job_panel.hpp"
+#include "gui/machine_panel.hpp"
 #include "gui/model_view.hpp"
 #include "gui/plan_panel.hpp"
 #include "gui/progress_widget.hpp"
@@ -73,7 +74,8 @@ MainWindow::MainWindow(bool interactive, QWidget* parent)
     : QMainWindow(parent), interactive_(interactive), view_(new ModelView(this)), panel_(new CheckPanel(this)),
       dock_(new QDockWidget(tr("Mesh check"), this)), planPanel_(new PlanPanel(this)),
       planDock_(new QDockWidget(tr("Plan"), this)), jobPanel_(new JobPanel(findResources(resourcesError_), this)),
-      jobDock_(new QDockWidget(tr("Toolpaths"), this)), progress_(new ProgressWidget(this)), statusFile_(new QLabel(this))
+      jobDock_(new QDockWidget(tr("Toolpaths"), this)), machinePanel_(new MachinePanel(interactive, this)),
+      machineDock_(new QDockWidget(tr("Machine"), this)), progress_(new ProgressWidget(this)), statusFile_(new QLabel(this))
 {
     setWindowTitle(QStringLiteral("Fresa"));
     setCentralWidget(view_);
@@ -98,6 +100,12 @@ MainWindow::MainWindow(bool interactive, QWidget* parent)
     addDockWidget(Qt::RightDockWidgetArea, jobDock_);
     jobDock_->setMinimumWidth(300);
     tabifyDockWidget(planDock_, jobDock_);
+    machineDock_->setObjectName(QStringLiteral("machineDock"));
+    machineDock_->setWidget(machinePanel_);
+    machineDock_->setAllowedAreas(Qt::LeftDockWidgetArea | Qt::RightDockWidgetArea);
+    addDockWidget(Qt::RightDockWidgetArea, machineDock_);
+    machineDock_->setMinimumWidth(360);
+    tabifyDockWidget(jobDock_, machineDock_);
     dock_->raise();
     // The raised dock is the workspace: its scene is the one the 3D view draws.
     connect(dock_, &QDockWidget::visibilityChanged, this, [this](bool visible) {
@@ -210,6 +218,7 @@ void MainWindow::createActions()
     view->addAction(dock_->toggleViewAction());
     view->addAction(planDock_->toggleViewAction());
     view->addAction(jobDock_->toggleViewAction());
+    view->addAction(machineDock_->toggleViewAction());
 
     QMenu* help = menuBar()->addMenu(tr("&Help"));
     help->addAction(tr("&About Fresa"), this, &MainWindow::showAbout);
@@ -283,9 +292,17 @@ void MainWindow::onCancelled(const QString& path)
 
 void MainWindow::setWorkspace(Workspace workspace)
 {
-    QDockWidget* dock = workspace == Workspace::Plan ? planDock_ : workspace == Workspace::Toolpaths ? jobDock_ : dock_;
+    QDockWidget* dock = workspace == Workspace::Plan        ? planDock_
+                        : workspace == Workspace::Toolpaths ? jobDock_
+                        : workspace == Workspace::Machine   ? machineDock_
+                                                            : dock_;
     dock->show();
     dock->raise();
+    if (workspace == Workspace::Machine) {
+        // The Machine panel is taller and wider than the others: DRO, jog pad, job, console.
+        resizeDocks({machineDock_}, {440}, Qt::Horizontal);
+        return;  // the view keeps its scene (the toolpaths being sent, when there are some)
+    }
     view_->setScene(workspace == Workspace::Plan        ? ModelView::Scene::Plan
                     : workspace == Workspace::Toolpaths ? ModelView::Scene::Toolpaths
                                                         : ModelView::Scene::Model);
@@ -479,6 +496,7 @@ QString MainWindow::exportJob(const QString& dir)
         if (interactive_) QMessageBox::critical(this, tr("Cannot export the job"), error);
     } else {
         statusBar()->showMessage(tr("Job exported to %1").arg(dir), 8000);
+        machinePanel_->setJobFolder(dir);  // its programs are what the Machine workspace sends
     }
     return error;
 }
@@ -571,6 +589,13 @@ void MainWindow::dropEvent(QDropEvent* event)
 
 void MainWindow::closeEvent(QCloseEvent* event)
 {
+    if (interactive_ && machinePanel_->jobActive() &&
+        QMessageBox::question(this, tr("A job is streaming"),
+                              tr("Closing Fresa stops sending the job; the controller runs what it has buffered. "
+                                 "Stop the job first to hold and reset the machine. Close anyway?")) != QMessageBox::Yes) {
+        event->ignore();
+        return;
+    }
     if (interactive_) {
         QSettings settings;
         settings.setValue(QStringLiteral("mainWindow/geometry"), saveGeometry());

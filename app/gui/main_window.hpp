@@ -1,7 +1,7 @@
-// Fresa — the main window: menus, the 3D view, the "Mesh check", "Plan" and "Toolpaths"
-// docks (tabbed, one per workspace), recent files, drag and drop, and the status bar.
-// Loading runs in MeshLoader's worker thread, planning in PlanWorker's, the toolpaths in
-// JobWorker's.
+// Fresa — the main window: menus, the 3D view, the "Mesh check", "Plan", "Toolpaths" and
+// "Machine" docks (tabbed, one per workspace), recent files, drag and drop, and the status
+// bar. Loading runs in MeshLoader's worker thread, planning in PlanWorker's, the toolpaths
+// in JobWorker's, the controller link in MachineWorker's.
 // SPDX-License-Identifier: GPL-3.0-or-later
 #pragma once
 
@@ -23,6 +23,7 @@ namespace fresa::app {
 
 class CheckPanel;
 class JobPanel;
+class MachinePanel;
 class ModelView;
 class PlanPanel;
 class ProgressWidget;
@@ -43,8 +44,9 @@ public:
     /// Mesh file extensions the readers accept (lower case, without dot).
     static const QStringList& meshSuffixes();
 
-    /// The workspaces so far, in flow order; each raises its dock and picks the view's scene.
-    enum class Workspace { Model, Plan, Toolpaths };
+    /// The workspaces so far, in flow order; each raises its dock and picks the view's scene
+    /// (Machine keeps the scene on screen: the toolpaths when there are some).
+    enum class Workspace { Model, Plan, Toolpaths, Machine };
     void setWorkspace(Workspace workspace);
     PlanPanel* planPanel() const { return planPanel_; }
     /// Plans the open model with the Plan panel's parameters, in the background. Does
@@ -54,6 +56,7 @@ public:
     bool planning() const { return planWorker_.busy(); }
 
     JobPanel* jobPanel() const { return jobPanel_; }
+    MachinePanel* machinePanel() const { return machinePanel_; }
     /// Makes the toolpaths of the plan on screen with the Toolpaths panel's parameters,
     /// machine and post, in the background; without a plan, plans first with the Plan
     /// panel's parameters (planShown, then the job). Does nothing without a model, while
@@ -125,6 +128,8 @@ private:
     std::string resourcesError_;        ///< why there is no resources folder ("" when found)
     JobPanel* jobPanel_;
     QDockWidget* jobDock_;
+    MachinePanel* machinePanel_;
+    QDockWidget* machineDock_;
     QAction* exportAction_ = nullptr;
     ProgressWidget* progress_;
     QLabel* statusFile_;
