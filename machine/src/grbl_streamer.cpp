@@ -307,6 +307,19 @@ void GrblStreamer::resumeAfterError()
 
 void GrblStreamer::stop()
 {
+    if (state_ == StreamState::Error && errorResumable_) {
+        // The job holds after error:N (holdOnError): the same hold-then-reset ending.
+        errorResumable_ = false;
+        resetSent_ = false;
+        const std::string why = stats_.message;
+        setState(StreamState::Stopping);
+        stats_.message = why + (why.empty() ? "" : " ") + "Stopped by the user.";
+        if (!params_.pollStatus || !params_.holdOnError) {
+            sendRealtime(Realtime::SoftReset);
+            resetSent_ = true;
+        }
+        return;
+    }
     if (state_ != StreamState::Running && state_ != StreamState::Paused) return;
     if (state_ == StreamState::Running) sendRealtime(Realtime::FeedHold);
     resetSent_ = false;

@@ -395,3 +395,22 @@ TEST(GrblStreamer, ProgramPauseM0HoldsUntilTheOperatorContinues)
     EXPECT_EQ(user.sim.state(), MachineState::Hold);
     EXPECT_FALSE(user.streamer.heldByController());
 }
+
+TEST(GrblStreamer, StopAfterAnErrorResetsTheControllerAndSendsNothingMore)
+{
+    const auto program = prepareProgram(makeProgram(300));
+    SimGrblConfig c = fastSim();
+    c.errorOnLine = 60;
+    Rig rig(c, StreamerParams{});
+    rig.streamer.startJob(program);
+    ASSERT_EQ(rig.streamer.runToCompletion(std::chrono::hours(1)), StreamState::Error);
+    EXPECT_TRUE(rig.streamer.errorResumable());
+    const auto sent = rig.streamer.stats().sent;
+    rig.streamer.stop(); // the operator answers "stop" to the error prompt
+    EXPECT_FALSE(rig.streamer.errorResumable());
+    EXPECT_EQ(rig.streamer.runToCompletion(std::chrono::minutes(1)), StreamState::Stopped);
+    EXPECT_NE(rig.sim.realtimeReceived().find('\x18'), std::string::npos); // soft reset
+    EXPECT_EQ(rig.streamer.stats().sent, sent);
+    EXPECT_NE(rig.streamer.stats().message.find("Stopped by the user"), std::string::npos);
+    EXPECT_THROW(rig.streamer.resumeAfterError(), fresa::core::UsageError);
+}

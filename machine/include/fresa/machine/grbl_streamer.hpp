@@ -250,7 +250,13 @@ public:
     /// Ends the job: feed hold, then (once a status report shows Hold:0 or the machine is
     /// not moving) a soft reset, so the controller keeps its position. Running/Paused ->
     /// Stopping -> Stopped. Unsent lines are dropped; stats keep the last acknowledged line.
+    /// In Error after an error:N (the operator chose "stop" rather than resumeAfterError()),
+    /// it resets the controller the same way (the lines already buffered are flushed) and
+    /// the state becomes Stopped.
     void stop();
+    /// True in Error when resumeAfterError() may continue the job (an error:N reply with
+    /// stopOnError; not after a controller reset or a disconnect).
+    bool errorResumable() const noexcept { return state_ == StreamState::Error && errorResumable_; }
     /// Writes one real-time byte now (never counted, never queued).
     void sendRealtime(Realtime command);
 
