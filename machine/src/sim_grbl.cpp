@@ -193,9 +193,17 @@ void SimGrbl::advance(std::chrono::steady_clock::duration dt)
     }
 }
 
+void SimGrbl::injectAlarm(int code)
+{
+    raiseAlarm(code, code == 1 || code == 2 || code == 3);
+}
+
 void SimGrbl::realtime(unsigned char c)
 {
     realtime_.push_back(static_cast<char>(c));
+    // GRBL 1.1 report.c: an override or accessory change puts Ov (and A) into the very next
+    // status report instead of waiting for the refresh count.
+    if (c >= 0x90 && c <= 0xA1) ovReportNow_ = true;
     switch (c) {
     case '?':
         statusReport();
@@ -348,7 +356,8 @@ void SimGrbl::statusReport()
     const std::uint64_t k = reportCount_++;
     const std::uint64_t every = static_cast<std::uint64_t>(std::max(1, config_.wcoEvery));
     if (k % every == 0) s += "|WCO:" + formatAxes(off);
-    if (k % every == 1 % every) {
+    if (k % every == 1 % every || ovReportNow_) {
+        ovReportNow_ = false;
         s += "|Ov:" + std::to_string(ovFeed_) + "," + std::to_string(ovRapid_) + "," + std::to_string(ovSpindle_);
         std::string a;
         if (spindle_ == 3) a += 'S';

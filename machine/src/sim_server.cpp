@@ -166,6 +166,12 @@ void SimServer::inspect(const std::function<void(const SimGrbl&)>& f) const
     f(sim_);
 }
 
+void SimServer::injectAlarm(int code)
+{
+    std::lock_guard lock(mutex_);
+    sim_.injectAlarm(code);
+}
+
 // --- the pump thread (the only thread that touches the descriptors after construction) ---
 
 void SimServer::closeLink()

@@ -100,6 +100,9 @@ public:
     /// Real-time bytes received, in order.
     const std::string& realtimeReceived() const { return realtime_; }
     int feedOverride() const { return ovFeed_; }
+    /// Raises ALARM:code now, as a limit switch or an e-stop would mid-job (codes 1, 2 and 3
+    /// also lose the position and need $X or homing).
+    void injectAlarm(int code);
     /// Lets the link come back (after a disconnectAfterLines fault) as after a replug:
     /// the controller was reset (banner), the fault does not fire again.
     void reconnect();
@@ -172,6 +175,7 @@ private:
     std::map<int, std::string> settings_;
 
     int ovFeed_ = 100, ovRapid_ = 100, ovSpindle_ = 100;
+    bool ovReportNow_ = false; // an override changed: Ov goes into the next report
     std::uint64_t reportCount_ = 0;
 };
 

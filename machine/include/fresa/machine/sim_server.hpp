@@ -94,6 +94,8 @@ public:
     std::size_t overflowBytes() const;
     /// Runs `f` on the controller under the server's lock (for inspection in tests).
     void inspect(const std::function<void(const SimGrbl&)>& f) const;
+    /// Raises ALARM:code on the controller now (fault injection, SimGrbl::injectAlarm).
+    void injectAlarm(int code);
 
 private:
     void openLink();
