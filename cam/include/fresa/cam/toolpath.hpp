@@ -13,6 +13,7 @@
 
 #include "fresa/core/mesh.hpp"
 
+#include <limits>
 #include <vector>
 
 namespace fresa::cam {
@@ -25,12 +26,16 @@ const char* moveKindName(MoveKind kind);
 struct ToolpathMove {
     MoveKind kind = MoveKind::Cut;
     core::Vec3 to = core::Vec3::Zero(); ///< tool-tip target, mm, setup frame
+    /// A at the target, degrees (cumulative), for paths that turn the part while cutting
+    /// (rotary.hpp); NaN: the setup's fixed A index.
+    double a = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct Toolpath {
     std::vector<ToolpathMove> moves;
 
     void add(MoveKind kind, const core::Vec3& to) { moves.push_back({kind, to}); }
+    void add(MoveKind kind, const core::Vec3& to, double aDeg) { moves.push_back({kind, to, aDeg}); }
     bool empty() const { return moves.empty(); }
     /// Path length of the moves of one kind, mm, starting from the first move's target.
     double length(MoveKind kind) const;

@@ -1,0 +1,250 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Continuous rotary finishing (rotary.hpp): per-angle drop-cutter indexes and the spiral.
+#include "fresa/cam/rotary.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+namespace fresa::cam {
+
+namespace {
+
+using core::Vec3;
+constexpr double kPi = std::numbers::pi;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+/// Distance from the origin to the triangle (a, b, c) of the plane (exact).
+double distanceToOrigin2d(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c)
+{
+    const auto cross = [](const Eigen::Vector2d& u, const Eigen::Vector2d& v) { return u.x() * v.y() - u.y() * v.x(); };
+    const double d1 = cross(b - a, -a), d2 = cross(c - b, -b), d3 = cross(a - c, -c);
+    const bool neg = d1 < 0 || d2 < 0 || d3 < 0, pos = d1 > 0 || d2 > 0 || d3 > 0;
+    if (!(neg && pos)) return 0.0; // inside (or degenerate through it)
+    const auto seg = [](const Eigen::Vector2d& p, const Eigen::Vector2d& q) {
+        const Eigen::Vector2d d = q - p;
+        const double len2 = d.squaredNorm();
+        const double t = len2 > 0 ? std::clamp(-p.dot(d) / len2, 0.0, 1.0) : 0.0;
+        return (p + t * d).norm();
+    };
+    return std::min({seg(a, b), seg(b, c), seg(c, a)});
+}
+
+Vec3 turn(const Vec3& p, double c, double s) { return {p.x(), c * p.y() - s * p.z(), s * p.y() + c * p.z()}; }
+
+} // namespace
+
+RadialDrop::RadialDrop(const core::Mesh& mesh, double reach, int anglesPerTurn) : n_(anglesPerTurn)
+{
+    mesh.validate("rotary target");
+    if (!(reach > 0) || !std::isfinite(reach)) throw core::UsageError("radial drop: reach must be > 0 mm");
+    if (anglesPerTurn < 8 || anglesPerTurn > 1000000)
+        throw core::UsageError("radial drop: angles per turn must be 8..1000000, got " + std::to_string(anglesPerTurn));
+    const auto tri = mesh.triangles();
+    tris_.vertices = mesh.vertices;
+    for (const auto& t : tri) tris_.addTriangle(t[0], t[1], t[2]);
+
+    // Each triangle's angles: the A at which some point of it is within `reach` of the
+    // half-plane y' = 0, z' > 0 over which the tool stands. A point at polar angle phi
+    // (atan2(z, y)) and radius rho is at phi + A after the turn; it is within reach of the
+    // plane y' = 0 when |rho cos(phi + A)| <= reach, i.e. phi + A within asin(reach / rho)
+    // of 90 deg (points on the far side, phi + A near 270 deg, lie below the axis: the
+    // drop from above meets the near side first, and the holder bound keeps the tip off it).
+    const double step = 2 * kPi / n_;
+    std::vector<std::array<int, 2>> range(tri.size()); // {first index, count}; count n_ = all
+    for (std::size_t t = 0; t < tri.size(); ++t) {
+        std::array<Eigen::Vector2d, 3> q;
+        for (int k = 0; k < 3; ++k) {
+            const Vec3& v = tris_.vertices[tri[t][static_cast<std::size_t>(k)]];
+            q[static_cast<std::size_t>(k)] = {v.y(), v.z()};
+        }
+        const double rhoMin = distanceToOrigin2d(q[0], q[1], q[2]);
+        if (rhoMin <= reach) {
+            range[t] = {0, n_};
+            continue;
+        }
+        const double phi0 = std::atan2(q[0].y(), q[0].x());
+        double lo = 0, hi = 0; // relative to phi0, unwrapped
+        for (int k = 1; k < 3; ++k) {
+            double d = std::atan2(q[static_cast<std::size_t>(k)].y(), q[static_cast<std::size_t>(k)].x()) - phi0;
+            while (d > kPi) d -= 2 * kPi;
+            while (d <= -kPi) d += 2 * kPi;
+            lo = std::min(lo, d);
+            hi = std::max(hi, d);
+        }
+        // The edges between vertices sweep the angles between them (the triangle does not
+        // contain the axis: rhoMin > 0), so [lo, hi] is its angular extent.
+        const double w = std::asin(std::min(1.0, reach / rhoMin)) + 1e-9;
+        // A in [pi/2 - phiMax - w, pi/2 - phiMin + w].
+        const double aLo = kPi / 2 - (phi0 + hi) - w, aHi = kPi / 2 - (phi0 + lo) + w;
+        const int first = static_cast<int>(std::ceil(aLo / step));
+        const int last = static_cast<int>(std::floor(aHi / step));
+        const int count = std::min(n_, std::max(0, last - first + 1));
+        range[t] = {((first % n_) + n_) % n_, count};
+    }
+    std::vector<std::size_t> count(static_cast<std::size_t>(n_) + 1, 0);
+    for (const auto& r : range)
+        for (int i = 0; i < r[1]; ++i) ++count[static_cast<std::size_t>((r[0] + i) % n_) + 1];
+    for (int j = 0; j < n_; ++j) count[static_cast<std::size_t>(j) + 1] += count[static_cast<std::size_t>(j)];
+    start_ = count;
+    members_.resize(start_.back());
+    std::vector<std::size_t> fill(start_.begin(), start_.end() - 1);
+    for (std::size_t t = 0; t < range.size(); ++t)
+        for (int i = 0; i < range[t][1]; ++i)
+            members_[fill[static_cast<std::size_t>((range[t][0] + i) % n_)]++] = static_cast<std::uint32_t>(t);
+}
+
+double RadialDrop::angleDeg(int j) const { return 360.0 * j / n_; }
+
+std::size_t RadialDrop::triangleCount(int j) const
+{
+    return start_[static_cast<std::size_t>(j) + 1] - start_[static_cast<std::size_t>(j)];
+}
+
+DropCutter RadialDrop::at(int j) const
+{
+    const double a = 2 * kPi * j / n_;
+    const double c = std::cos(a), s = std::sin(a);
+    core::Mesh m;
+    const std::size_t b = start_[static_cast<std::size_t>(j)], e = start_[static_cast<std::size_t>(j) + 1];
+    m.vertices.reserve(3 * (e - b));
+    for (std::size_t k = b; k < e; ++k) {
+        const auto f = tris_.face(members_[k]);
+        const auto i0 = m.addVertex(turn(tris_.vertices[f[0]], c, s));
+        const auto i1 = m.addVertex(turn(tris_.vertices[f[1]], c, s));
+        const auto i2 = m.addVertex(turn(tris_.vertices[f[2]], c, s));
+        m.addTriangle(i0, i1, i2);
+    }
+    return DropCutter(m);
+}
+
+const core::ParamTable<RotaryParams>& rotaryParamTable()
+{
+    static const core::ParamTable<RotaryParams> t{
+        {"rotary-scallop", &RotaryParams::scallop, "mm", 0.001, 1.0,
+         "scallop height the rotary spiral leaves: sets how far X advances per turn"},
+        {"rotary-sample-step", &RotaryParams::sampleStep, "mm", 0.01, 5.0,
+         "arc length between the spiral's samples at the largest radius"},
+        {"rotary-tolerance", &RotaryParams::tolerance, "mm", 0.0, 0.1,
+         "samples whose height is linear within this are merged into one move"},
+    };
+    return t;
+}
+
+RotaryResult runRotaryFinishing(const RotaryInput& in, const RotaryParams& params, core::Progress& progress)
+{
+    rotaryParamTable().validate(params, "rotary finishing");
+    if (in.target == nullptr) throw core::UsageError("rotary finishing: no target mesh");
+    validateCutter(in.cutter);
+    if (!(in.x0 < in.x1) || !std::isfinite(in.x0) || !std::isfinite(in.x1))
+        throw core::UsageError("rotary finishing: the X range is empty");
+    if (!(in.outerRadius > 0) || !(in.clearanceZ > in.outerRadius))
+        throw core::UsageError("rotary finishing: the clearance must lie above the outer radius");
+
+    RotaryResult r;
+    const double R = in.cutter.diameter / 2;
+    r.stepover = scallopStepover(in.cutter, params.scallop);
+    r.turns = std::max(1, static_cast<int>(std::ceil((in.x1 - in.x0) / r.stepover - 1e-9)));
+    r.stepover = (in.x1 - in.x0) / r.turns;
+    const int n = std::clamp(static_cast<int>(std::ceil(2 * kPi * in.outerRadius / params.sampleStep)), 8, 100000);
+    r.anglesPerTurn = n;
+
+    double targetReach = R;
+    for (const auto& p : in.above) targetReach = std::max(targetReach, p.cutter.diameter / 2);
+    const double shankD = std::max(in.shankDiameter, in.cutter.diameter);
+    const Cutter shankDisc = flatCutter(shankD);
+    progress.report(0.0, "rotary: indexing");
+    const RadialDrop target(*in.target, targetReach + 1e-6, n);
+    std::unique_ptr<RadialDrop> rest;
+    if (in.rest != nullptr && !in.rest->empty()) rest = std::make_unique<RadialDrop>(*in.rest, shankD / 2 + 1e-6, n);
+
+    // The holder bound: the holder's bottom (stickout above the tip) stays above the
+    // highest material within its radius along X, at any angle.
+    const double holderR = in.holderDiameter / 2;
+    const core::Mesh& highest = in.rest != nullptr && !in.rest->empty() ? *in.rest : *in.target;
+    const double binW = 0.5;
+    const double bx0 = in.x0 - holderR - binW;
+    const int bins = static_cast<int>(std::ceil((in.x1 - in.x0 + 2 * holderR + 2 * binW) / binW)) + 1;
+    std::vector<double> radiusIn(static_cast<std::size_t>(bins), 0.0);
+    for (const auto& t : highest.triangles()) {
+        double xlo = kInf, xhi = -kInf, rho = 0;
+        for (auto i : t) {
+            const Vec3& v = highest.vertices[i];
+            xlo = std::min(xlo, v.x());
+            xhi = std::max(xhi, v.x());
+            rho = std::max(rho, std::hypot(v.y(), v.z()));
+        }
+        const int b0 = std::max(0, static_cast<int>(std::floor((xlo - bx0) / binW)));
+        const int b1 = std::min(bins - 1, static_cast<int>(std::floor((xhi - bx0) / binW)));
+        for (int b = b0; b <= b1; ++b) radiusIn[static_cast<std::size_t>(b)] = std::max(radiusIn[static_cast<std::size_t>(b)], rho);
+    }
+    const auto holderFloor = [&](double x) {
+        const int b0 = std::max(0, static_cast<int>(std::floor((x - holderR - bx0) / binW)));
+        const int b1 = std::min(bins - 1, static_cast<int>(std::floor((x + holderR - bx0) / binW)));
+        double m = 0;
+        for (int b = b0; b <= b1; ++b) m = std::max(m, radiusIn[static_cast<std::size_t>(b)]);
+        return m - in.stickout;
+    };
+
+    // Samples: k = t n + j, t = 0..turns (the last turn closes at x1), A = 360 k / n.
+    const std::size_t total = static_cast<std::size_t>(r.turns) * n + 1;
+    std::vector<double> tip(total, 0.0);
+    const auto xOf = [&](std::size_t k) { return in.x0 + (in.x1 - in.x0) * double(k) / double(total - 1); };
+    std::vector<char> done(static_cast<std::size_t>(n), 0);
+    const int block = 64;
+    for (int j0 = 0; j0 < n; j0 += block) {
+        const int j1 = std::min(n, j0 + block);
+        tbb::parallel_for(j0, j1, [&](int j) {
+            const DropCutter dt = target.at(j);
+            std::unique_ptr<DropCutter> dr;
+            if (rest) dr = std::make_unique<DropCutter>(rest->at(j));
+            for (std::size_t k = static_cast<std::size_t>(j); k < total; k += static_cast<std::size_t>(n)) {
+                const double x = xOf(k);
+                double z = std::max(in.floor, holderFloor(x));
+                z = std::max(z, dt.drop(in.cutter, x, 0.0, z));
+                for (const auto& p : in.above) z = std::max(z, dt.drop(p.cutter, x, 0.0, z + p.offset) - p.offset);
+                if (dr) z = std::max(z, dr->drop(shankDisc, x, 0.0, -kInf) - in.fluteLength);
+                tip[k] = z;
+            }
+        });
+        progress.report(0.05 + 0.9 * double(j1) / n, "rotary: drop-cutter");
+    }
+    r.samples = total;
+    r.minTip = *std::min_element(tip.begin(), tip.end());
+    r.maxTip = *std::max_element(tip.begin(), tip.end());
+    if (r.maxTip > in.clearanceZ - 0.5)
+        r.warnings.push_back("rotary finishing: the tool rides up to radius " + std::to_string(r.maxTip) +
+                             " mm, near the clearance; the material there is higher than the stock radius");
+
+    // The path: samples merged where the height is linear in k within the tolerance.
+    const auto aOf = [&](std::size_t k) { return 360.0 * double(k) / n; };
+    r.path.add(MoveKind::Rapid, {in.x0, 0.0, in.clearanceZ}, 0.0);
+    r.path.add(MoveKind::Ramp, {in.x0, 0.0, tip[0]}, 0.0);
+    std::size_t from = 0;
+    for (std::size_t k = 1; k < total; ++k) {
+        // Extend the run from..k+1 while every sample between stays on the line.
+        if (k + 1 < total) {
+            bool linear = true;
+            const double z0 = tip[from], z1 = tip[k + 1];
+            for (std::size_t i = from + 1; i <= k && linear; ++i) {
+                const double t = double(i - from) / double(k + 1 - from);
+                linear = std::abs(tip[i] - (z0 + t * (z1 - z0))) <= params.tolerance;
+            }
+            // Keep moves short enough that the helix chord stays close to the arc (a move
+            // spans at most 10 degrees of A).
+            if (linear && aOf(k + 1) - aOf(from) <= 10.0 + 1e-9) continue;
+        }
+        r.path.add(MoveKind::Cut, {xOf(k), 0.0, tip[k]}, aOf(k));
+        from = k;
+        if ((k & 8191) == 0) progress.check();
+    }
+    r.path.add(MoveKind::Rapid, {in.x1, 0.0, in.clearanceZ}, aOf(total - 1));
+    progress.report(1.0, "rotary");
+    return r;
+}
+
+} // namespace fresa::cam
