@@ -3,7 +3,10 @@
 #include "gui/machine_panel.hpp"
 
 #include "fresa/core/error.hpp"
+#include "fresa/gcode/parser.hpp"
+#include "fresa/gcode/time_estimate.hpp"
 #include "fresa/machine/grbl_codes.hpp"
+#include "fresa/machine/resume.hpp"
 #include "fresa/machine/serial_ports.hpp"
 
 #include <QButtonGroup>
@@ -30,12 +33,16 @@
 #include <QSettings>
 #include <QShortcut>
 #include <QSlider>
+#include <QSpinBox>
 #include <QStackedWidget>
+#include <QTabWidget>
 #include <QTimer>
 #include <QToolButton>
 #include <QVBoxLayout>
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
 
 namespace fresa::app {
 
@@ -51,14 +58,6 @@ QString formatAxis(double value, int axis)
     if (std::abs(value) < 0.0005) value = 0.0; // no "-0.000"
     const QString number = QString::number(value, 'f', 3);
     return axis == 3 ? number + QStringLiteral("°") : number + QStringLiteral(" mm");
-}
-
-QString formatDuration(double seconds)
-{
-    if (seconds < 0) return QStringLiteral("—");
-    const long s = std::lround(seconds);
-    if (s >= 3600) return QStringLiteral("%1:%2:%3").arg(s / 3600).arg(s / 60 % 60, 2, 10, QLatin1Char('0')).arg(s % 60, 2, 10, QLatin1Char('0'));
-    return QStringLiteral("%1:%2").arg(s / 60).arg(s % 60, 2, 10, QLatin1Char('0'));
 }
 
 /// The colour of the state label per controller state.
@@ -88,10 +87,25 @@ MachinePanel::MachinePanel(bool interactive, QWidget* parent) : QWidget(parent),
     column->setSpacing(6);
     column->addWidget(makeConnectionGroup());
     column->addWidget(makePositionGroup());
-    column->addWidget(makeJogGroup());
-    column->addWidget(makeJobGroup());
-    column->addWidget(makeOverrideGroup());
-    column->addWidget(makeConsoleGroup(), 1);
+    // The rest in tabs, so that the job, its overrides and the console are never below the
+    // fold: the DRO stays in view whichever tab is open.
+    tabs_ = new QTabWidget;
+    tabs_->setObjectName(QStringLiteral("machineTabs"));
+    auto* jobTab = new QWidget;
+    auto* jobColumn = new QVBoxLayout(jobTab);
+    jobColumn->setContentsMargins(2, 4, 2, 2);
+    jobColumn->addWidget(makeJobGroup());
+    jobColumn->addWidget(makeOverrideGroup());
+    jobColumn->addStretch(1);
+    tabs_->addTab(jobTab, tr("Job"));
+    auto* jogTab = new QWidget;
+    auto* jogColumn = new QVBoxLayout(jogTab);
+    jogColumn->setContentsMargins(2, 4, 2, 2);
+    jogColumn->addWidget(makeJogGroup());
+    jogColumn->addStretch(1);
+    tabs_->addTab(jogTab, tr("Jog"));
+    tabs_->addTab(makeConsoleGroup(), tr("Console"));
+    column->addWidget(tabs_, 1);
 
     auto* scroll = new QScrollArea(this);
     scroll->setWidget(content);
@@ -108,21 +122,28 @@ MachinePanel::MachinePanel(bool interactive, QWidget* parent) : QWidget(parent),
     connect(&worker_, &MachineWorker::statusChanged, this, &MachinePanel::onStatus);
     connect(&worker_, &MachineWorker::jobProgress, this, &MachinePanel::onProgress);
     connect(&worker_, &MachineWorker::errorPrompt, this, &MachinePanel::onErrorPrompt);
+    connect(&worker_, &MachineWorker::controllerHeld, this, &MachinePanel::onControllerHeld);
     connect(&worker_, &MachineWorker::alarmRaised, this, &MachinePanel::onAlarm);
     connect(&worker_, &MachineWorker::jobEnded, this, &MachinePanel::onJobEnded);
     connect(&worker_, &MachineWorker::checkFinished, this, &MachinePanel::onCheckFinished);
     connect(&worker_, &MachineWorker::consoleLines, this, &MachinePanel::appendConsole);
+    connect(&worker_, &MachineWorker::controllerFacts, this,
+            [this](const m::ControllerFacts& facts) { facts_ = facts; });
     connect(&worker_, &MachineWorker::jobStarted, this, [this](const QString& name, qulonglong lines, bool checking) {
         jobRunning_ = true;
         progress_ = MachineJobProgress{};
         progress_.total = lines;
         bar_->setRange(0, static_cast<int>(std::min<qulonglong>(lines, 1u << 30)));
         bar_->setValue(0);
-        showMessage(checking ? tr("Checking %1 ($C, nothing moves)…").arg(name) : tr("Streaming %1…").arg(name), false);
+        QString what = checking ? tr("Checking %1 ($C, nothing moves)…").arg(name) : tr("Streaming %1…").arg(name);
+        if (job_.size() > 1 && stepIndex_ < steps_.size())
+            what += tr(" (program %1 of %2)").arg(steps_[stepIndex_].program + 1).arg(job_.size());
+        showMessage(what, false);
         updateButtons();
     });
     connect(&worker_, &MachineWorker::jobFailed, this, [this](const QString& message) {
         jobRunning_ = false;
+        steps_.clear();
         showMessage(message, true);
         updateButtons();
         if (interactive_) QMessageBox::warning(this, tr("Cannot start the job"), message);
@@ -130,9 +151,14 @@ MachinePanel::MachinePanel(bool interactive, QWidget* parent) : QWidget(parent),
     connect(&worker_, &MachineWorker::commandFailed, this, [this](const QString& message) { showMessage(message, true); });
 
     installShortcuts();
+    try {
+        setProfilesDir(QString::fromStdString((m::resourcesDir() / "machines").string()));
+    } catch (const core::Error& e) {
+        setProfilesDir(QString());
+        appendConsole({QStringLiteral("# ") + QString::fromStdString(e.what())});
+    }
     updateButtons();
 }
-
 MachinePanel::~MachinePanel() = default;
 
 // --- construction -------------------------------------------------------------------------
@@ -347,46 +373,72 @@ QWidget* MachinePanel::makeJogGroup()
 
 QWidget* MachinePanel::makeJobGroup()
 {
-    auto* box = new QGroupBox(tr("Job"));
+    auto* box = new QGroupBox(tr("Programs"));
     auto* rows = new QVBoxLayout(box);
+    rows->setSpacing(4);
+    auto* machineRow = new QHBoxLayout;
+    profiles_ = new QComboBox;
+    profiles_->setObjectName(QStringLiteral("machineProfile"));
+    profiles_->setToolTip(tr("The machine profile (resources/machines) the programs are checked against before a "
+                             "line is sent: travel, A limits, feeds; and the time estimate"));
+    profiles_->setSizePolicy(QSizePolicy::Expanding, QSizePolicy::Fixed);
+    connect(profiles_, qOverload<int>(&QComboBox::activated), this,
+            [this](int i) { setMachineProfile(profiles_->itemText(i)); });
+    machineRow->addWidget(new QLabel(tr("Machine")));
+    machineRow->addWidget(profiles_, 1);
+    rows->addLayout(machineRow);
+
     auto* fileRow = new QHBoxLayout;
     open_ = new QPushButton(tr("Open G-code…"));
+    open_->setToolTip(tr("One or more G-code files: several are streamed in the order chosen"));
     connect(open_, &QPushButton::clicked, this, [this] {
         QSettings settings;
         const QString start = jobFolder_.isEmpty() ? settings.value(QStringLiteral("machine/lastDirectory")).toString() : jobFolder_;
-        const QString path = QFileDialog::getOpenFileName(this, tr("Open G-code"), start,
-                                                          tr("G-code (*.nc *.ngc *.gcode *.tap *.cnc *.NC);;All files (*)"));
-        if (path.isEmpty()) return;
-        settings.setValue(QStringLiteral("machine/lastDirectory"), QFileInfo(path).absolutePath());
-        const QString error = openProgram(path);
+        const QStringList paths = QFileDialog::getOpenFileNames(
+            this, tr("Open G-code"), start, tr("G-code (*.nc *.ngc *.gcode *.tap *.cnc *.NC);;All files (*)"));
+        if (paths.isEmpty()) return;
+        settings.setValue(QStringLiteral("machine/lastDirectory"), QFileInfo(paths.front()).absolutePath());
+        const QString error = openPrograms(paths);
         if (!error.isEmpty() && interactive_) QMessageBox::warning(this, tr("Cannot load the G-code"), error);
     });
     programs_ = new QComboBox;
-    programs_->setToolTip(tr("The programs of the exported job folder"));
+    programs_->setObjectName(QStringLiteral("programs"));
+    programs_->setToolTip(tr("The programs of the exported job folder: all of them in order, or one"));
     programs_->setEnabled(false);
     programs_->addItem(tr("(no job folder)"));
+    programs_->setSizePolicy(QSizePolicy::Ignored, QSizePolicy::Fixed);
     connect(programs_, qOverload<int>(&QComboBox::activated), this, [this](int i) {
         const QString file = programs_->itemData(i).toString();
-        if (!file.isEmpty()) openProgram(file);
+        if (file.isEmpty()) return;
+        if (i == 0) {
+            QStringList all;
+            for (int k = 1; k < programs_->count(); ++k) all << programs_->itemData(k).toString();
+            openPrograms(all);
+        } else {
+            openProgram(file);
+        }
     });
     fileRow->addWidget(open_);
     fileRow->addWidget(programs_, 1);
     rows->addLayout(fileRow);
     programLabel_ = new QLabel(tr("No program"));
+    programLabel_->setObjectName(QStringLiteral("programLabel"));
     programLabel_->setWordWrap(true);
     rows->addWidget(programLabel_);
 
     auto* buttons = new QHBoxLayout;
     buttons->setSpacing(3);
     check_ = new QPushButton(tr("Check"));
-    check_->setToolTip(tr("Run the whole program through the controller's check mode ($C): nothing moves, every "
+    check_->setToolTip(tr("Run the whole job through the controller's check mode ($C): nothing moves, every "
                           "rejected line is reported"));
     start_ = new QPushButton(tr("Start"));
     start_->setObjectName(QStringLiteral("startJob"));
+    start_->setToolTip(tr("Check the programs against the machine, then stream them in order (from the line "
+                          "below when it is not 0)"));
     pause_ = new QPushButton(tr("Pause"));
     pause_->setToolTip(tr("Feed hold (!)"));
     resume_ = new QPushButton(tr("Resume"));
-    resume_->setToolTip(tr("Cycle start (~)"));
+    resume_->setToolTip(tr("Cycle start (~): after Pause, or after a program pause (M0)"));
     stop_ = new QPushButton(tr("Stop"));
     stop_->setToolTip(tr("Feed hold, then a soft reset once the machine stopped (the position is kept)"));
     for (QPushButton* b : {check_, start_, pause_, resume_, stop_}) {
@@ -399,15 +451,47 @@ QWidget* MachinePanel::makeJobGroup()
     connect(resume_, &QPushButton::clicked, this, &MachinePanel::resumeJob);
     connect(stop_, &QPushButton::clicked, this, &MachinePanel::stopJob);
     rows->addLayout(buttons);
-    checkFirst_ = new QCheckBox(tr("Check first ($C run before cutting)"));
+
+    auto* options = new QHBoxLayout;
+    checkFirst_ = new QCheckBox(tr("Check first ($C)"));
     checkFirst_->setObjectName(QStringLiteral("checkFirst"));
-    rows->addWidget(checkFirst_);
+    checkFirst_->setToolTip(tr("Run the programs through the controller's check mode before cutting; cut only when "
+                               "no line was rejected"));
+    fromLine_ = new QSpinBox;
+    fromLine_->setObjectName(QStringLiteral("fromLine"));
+    fromLine_->setRange(0, 100000000);
+    fromLine_->setSpecialValueText(tr("start"));
+    fromLine_->setToolTip(tr("Resume at this source line of the program named below, with the units, modes, feed, "
+                             "spindle and position rebuilt first (0 = the whole job from the start)"));
+    connect(fromLine_, qOverload<int>(&QSpinBox::valueChanged), this, [this](int) { updateResumeLabel(); });
+    options->addWidget(checkFirst_);
+    options->addStretch(1);
+    options->addWidget(new QLabel(tr("From line")));
+    options->addWidget(fromLine_);
+    rows->addLayout(options);
+    resumeLabel_ = new QLabel;
+    resumeLabel_->setObjectName(QStringLiteral("resumeLabel"));
+    resumeLabel_->setWordWrap(true);
+    resumeLabel_->setStyleSheet(QStringLiteral("color:#8a4b00;"));
+    resumeLabel_->hide();
+    rows->addWidget(resumeLabel_);
+
+    auto* barRow = new QHBoxLayout;
     bar_ = new QProgressBar;
     bar_->setRange(0, 1);
     bar_->setValue(0);
     bar_->setFormat(QStringLiteral("%p %"));
-    rows->addWidget(bar_);
-    lineLabel_ = new QLabel(QStringLiteral(" "));
+    etaLabel_ = new QLabel(tr("ETA —"));
+    etaLabel_->setObjectName(QStringLiteral("eta"));
+    etaLabel_->setToolTip(tr("Remaining time from the time estimate at the machine profile's feeds and accelerations "
+                             "(100 % overrides, holds not counted)"));
+    QFont etaFont = etaLabel_->font();
+    etaFont.setBold(true);
+    etaLabel_->setFont(etaFont);
+    barRow->addWidget(bar_, 1);
+    barRow->addWidget(etaLabel_);
+    rows->addLayout(barRow);
+    lineLabel_ = new QLabel;
     lineLabel_->setWordWrap(true);
     rows->addWidget(lineLabel_);
     message_ = new QLabel;
@@ -416,7 +500,6 @@ QWidget* MachinePanel::makeJobGroup()
     rows->addWidget(message_);
     return box;
 }
-
 QWidget* MachinePanel::makeOverrideGroup()
 {
     auto* box = new QGroupBox(tr("Overrides"));
@@ -478,8 +561,9 @@ QWidget* MachinePanel::makeOverrideGroup()
 
 QWidget* MachinePanel::makeConsoleGroup()
 {
-    auto* box = new QGroupBox(tr("Console"));
+    auto* box = new QWidget;
     auto* rows = new QVBoxLayout(box);
+    rows->setContentsMargins(2, 4, 2, 2);
     console_ = new QPlainTextEdit;
     console_->setObjectName(QStringLiteral("console"));
     console_->setReadOnly(true);
@@ -654,6 +738,7 @@ void MachinePanel::onDisconnected(const QString& message, qint64 lastAck, const 
     connecting_ = false;
     const bool wasRunning = jobRunning_;
     jobRunning_ = false;
+    facts_ = m::ControllerFacts{};
     snapshot_ = MachineSnapshot{};
     state_->setText(tr("Not connected"));
     state_->setStyleSheet(stateStyle(m::MachineState::Unknown));
@@ -663,9 +748,13 @@ void MachinePanel::onDisconnected(const QString& message, qint64 lastAck, const 
         QString text = tr("Link lost: %1").arg(message);
         if (wasRunning || !job.isEmpty())
             text += tr("\nLast acknowledged line of %1: %2.").arg(job.isEmpty() ? tr("the job") : job).arg(lastAck);
+        if (wasRunning || prompt_ != Prompt::None) suggestResume(lastAck);
         lostLabel_->setText(text);
         lostLabel_->show();
         reconnect_->setVisible(lastLink_.has_value());
+        steps_.clear();
+        prompt_ = Prompt::None;
+        pendingPrompt_.clear();
         if (interactive_) {
             QMessageBox box(QMessageBox::Warning, tr("Connection lost"), text, QMessageBox::NoButton, this);
             QPushButton* again = box.addButton(tr("Reconnect"), QMessageBox::AcceptRole);
@@ -724,10 +813,10 @@ void MachinePanel::onStatus(const MachineSnapshot& snapshot)
         if (QAbstractButton* b = rapidOv_->button((*s.overrides)[1])) b->setChecked(true);
     }
     updateButtons();
-    if (s.mpos) {
+    if (s.wpos) {
         auto at = [&](char letter) {
             const std::size_t k = letters.find(letter);
-            return k != std::string::npos && static_cast<int>(k) < s.mpos->count ? (*s.mpos)[static_cast<int>(k)] : 0.0;
+            return k != std::string::npos && static_cast<int>(k) < s.wpos->count ? (*s.wpos)[static_cast<int>(k)] : 0.0;
         };
         Q_EMIT toolPosition(at('X'), at('Y'), at('Z'), at('A'));
     }
@@ -779,48 +868,181 @@ void MachinePanel::jogRelease()
 
 // --- job ----------------------------------------------------------------------------------
 
-QString MachinePanel::openProgram(const QString& path)
+namespace {
+
+/// The "(MSG, ...)" comment text at or before source line `line` (the message of an M0
+/// program pause): the last one seen from the start of the program.
+QString pauseMessage(const std::string& text, std::int64_t line)
+{
+    std::string msg;
+    std::int64_t n = 0;
+    std::size_t pos = 0;
+    while (pos <= text.size() && n < line) {
+        const std::size_t end = std::min(text.find('\n', pos), text.size());
+        ++n;
+        const std::string l = text.substr(pos, end - pos);
+        if (const auto k = l.find("(MSG,"); k != std::string::npos) {
+            const auto close = l.find(')', k);
+            msg = l.substr(k + 5, close == std::string::npos ? std::string::npos : close - k - 5);
+            while (!msg.empty() && msg.front() == ' ') msg.erase(msg.begin());
+        }
+        pos = end + 1;
+    }
+    return QString::fromStdString(msg);
+}
+
+/// "1 h 02 min", "3 min 05 s", "45 s"; "—" when unknown (< 0).
+QString formatEta(double seconds)
+{
+    if (seconds < 0) return QStringLiteral("—");
+    const long s = std::lround(seconds);
+    if (s >= 3600) return QObject::tr("%1 h %2 min").arg(s / 3600).arg(s / 60 % 60, 2, 10, QLatin1Char('0'));
+    if (s >= 60) return QObject::tr("%1 min %2 s").arg(s / 60).arg(s % 60, 2, 10, QLatin1Char('0'));
+    return QObject::tr("%1 s").arg(s);
+}
+
+std::string readAll(const QString& path)
 {
     QFile file(path);
-    if (!file.open(QIODevice::ReadOnly)) {
-        const QString error = tr("%1: cannot open the G-code file: %2").arg(path, file.errorString());
-        showMessage(error, true);
-        return error;
-    }
+    if (!file.open(QIODevice::ReadOnly))
+        throw core::InputError(path.toStdString(), "cannot open the G-code file: " + file.errorString().toStdString());
     const QByteArray bytes = file.readAll();
+    return std::string(bytes.constData(), static_cast<std::size_t>(bytes.size()));
+}
+
+/// <dir>/<stem>.joblog for a program file.
+std::string jobLogPath(const QString& programPath)
+{
+    const QFileInfo info(programPath);
+    return QDir(info.absolutePath()).filePath(info.completeBaseName() + QStringLiteral(".joblog")).toStdString();
+}
+
+} // namespace
+
+MachinePanel::Program MachinePanel::loadProgram(const QString& name, const QString& path, std::string text)
+{
+    Program p;
+    p.name = name;
+    p.path = path;
+    p.text = std::move(text);
+    const std::string where = (path.isEmpty() ? name : path).toStdString();
+    // Programs written for another controller are refused before anything is sent (as
+    // `fresa send`).
+    for (const char* other : {"(Fresa G-code for UCCNC", "(Fresa G-code for LinuxCNC"}) {
+        const std::size_t at = p.text.find(other);
+        if (at != std::string::npos && at < 400)
+            throw core::InputError(where, std::string("this program was written for ") +
+                                              (std::string_view(other).find("UCCNC") != std::string_view::npos
+                                                   ? "UCCNC"
+                                                   : "LinuxCNC") +
+                                              "; export the job with a GRBL post (grblhal) to stream it from here");
+    }
+    p.lines = m::prepareProgram(p.text, where);
+    if (p.lines.empty()) throw core::InputError(where, "no G-code lines to send");
+    std::size_t pos = 0;
+    while (pos < p.text.size() && p.header.size() < 40) {
+        const std::size_t end = std::min(p.text.find('\n', pos), p.text.size());
+        std::string l = p.text.substr(pos, end - pos);
+        if (!l.empty() && l.back() == '\r') l.pop_back();
+        pos = end + 1;
+        if (l.empty() || l == "%") continue;
+        if (l.front() != '(') break;
+        p.header << QString::fromStdString(l);
+    }
+    p.moves = gcode::interpret(gcode::parse(p.text, where), {});
+    return p;
+}
+
+void MachinePanel::estimate(Program& p) const
+{
+    p.secondsAfterLine.clear();
+    if (!profile_ || p.lines.empty()) return;
+    // Remaining time per source line, from the motion planner (gcode/time_estimate.hpp):
+    // [L] = the moves of the lines after L.
+    const gcode::TimeEstimate est = gcode::estimateTime(p.moves.moves, m::motionLimits(*profile_));
+    const std::int64_t lastLine = p.lines.back().sourceLine;
+    p.secondsAfterLine.assign(static_cast<std::size_t>(lastLine) + 2, 0.0);
+    for (std::size_t i = 0; i < p.moves.moves.size() && i < est.moveSeconds.size(); ++i) {
+        const auto l = static_cast<std::size_t>(std::clamp<std::int64_t>(p.moves.moves[i].line, 1, lastLine + 1));
+        p.secondsAfterLine[l - 1] += est.moveSeconds[i];
+    }
+    for (std::size_t i = p.secondsAfterLine.size() - 1; i-- > 0;) p.secondsAfterLine[i] += p.secondsAfterLine[i + 1];
+}
+
+QString MachinePanel::openProgram(const QString& path) { return openPrograms({path}); }
+
+QString MachinePanel::openPrograms(const QStringList& paths)
+{
+    std::vector<Program> job;
     try {
-        std::vector<m::StreamLine> lines =
-            m::prepareProgram(std::string_view(bytes.constData(), static_cast<std::size_t>(bytes.size())), path.toStdString());
-        setProgramLines(QFileInfo(path).fileName(), std::move(lines));
+        for (const QString& path : paths) job.push_back(loadProgram(QFileInfo(path).fileName(), path, readAll(path)));
     } catch (const core::Error& e) {
         const QString error = QString::fromStdString(e.what());
         showMessage(error, true);
         return error;
     }
-    programLabel_->setToolTip(path);
+    setJob(std::move(job));
+    programLabel_->setToolTip(paths.join(QLatin1Char('\n')));
     return {};
 }
 
 QString MachinePanel::setProgram(const QString& name, const QString& text)
 {
-    const std::string bytes = text.toStdString();
+    std::vector<Program> job;
     try {
-        setProgramLines(name, m::prepareProgram(bytes, name.toStdString()));
+        job.push_back(loadProgram(name, QString(), text.toStdString()));
     } catch (const core::Error& e) {
         const QString error = QString::fromStdString(e.what());
         showMessage(error, true);
         return error;
     }
+    setJob(std::move(job));
+    programLabel_->setToolTip(QString());
     return {};
 }
 
-void MachinePanel::setProgramLines(const QString& name, std::vector<m::StreamLine> lines)
+void MachinePanel::setJob(std::vector<Program> job)
 {
-    program_ = std::move(lines);
-    programName_ = name;
-    programLabel_->setText(tr("%1 — %n line(s) to send", nullptr, static_cast<int>(program_.size())).arg(name));
+    job_ = std::move(job);
+    for (Program& p : job_) estimate(p);
+    programName_ = job_.empty() ? QString() : job_.front().name;
+    steps_.clear();
+    resumeProgram_ = 0;
+    fromLine_->setValue(0);
+    QString text;
+    if (job_.size() == 1) {
+        text = tr("%1 — %n line(s) to send", nullptr, static_cast<int>(job_.front().lines.size())).arg(job_.front().name);
+    } else if (!job_.empty()) {
+        QStringList names;
+        for (const Program& p : job_) names << p.name;
+        text = tr("%n programs, in order: %1", nullptr, static_cast<int>(job_.size())).arg(names.join(QStringLiteral(", ")));
+    } else {
+        text = tr("No program");
+    }
+    const double total = estimatedSeconds();
+    if (total >= 0) text += tr(" · about %1 on %2").arg(formatEta(total), machineProfileName());
+    programLabel_->setText(text);
+    updateResumeLabel();
     showMessage(QString(), false);
     updateButtons();
+}
+
+std::size_t MachinePanel::programLines() const
+{
+    std::size_t n = 0;
+    for (const Program& p : job_) n += p.lines.size();
+    return n;
+}
+
+double MachinePanel::estimatedSeconds() const
+{
+    if (job_.empty()) return -1.0;
+    double total = 0.0;
+    for (const Program& p : job_) {
+        if (p.secondsAfterLine.empty()) return -1.0;
+        total += p.secondsAfterLine.front();
+    }
+    return total;
 }
 
 void MachinePanel::setJobFolder(const QString& dir)
@@ -837,34 +1059,277 @@ void MachinePanel::setJobFolder(const QString& dir)
         programs_->setEnabled(false);
         return;
     }
-    programs_->addItem(tr("Programs of the job (%1)").arg(files.size()));
-    for (const QString& f : files) programs_->addItem(f, QDir(dir).filePath(f));
-    programs_->setEnabled(true);
+    QStringList paths;
+    for (const QString& f : files) paths << QDir(dir).filePath(f);
+    programs_->addItem(tr("All %n program(s) of the job, in order", nullptr, static_cast<int>(files.size())), dir);
+    for (int i = 0; i < files.size(); ++i) programs_->addItem(files[i], paths[i]);
+    programs_->setCurrentIndex(0);
+    updateButtons();
+    openPrograms(paths);
+}
+
+void MachinePanel::setProfilesDir(const QString& machinesDir)
+{
+    profilesDir_ = machinesDir;
+    const QString current = machineProfileName();
+    profiles_->clear();
+    const std::vector<std::string> names =
+        machinesDir.isEmpty() ? std::vector<std::string>{} : m::listProfiles(machinesDir.toStdString());
+    for (const std::string& n : names) profiles_->addItem(QString::fromStdString(n));
+    if (names.empty()) {
+        profiles_->addItem(tr("(no machine profiles)"));
+        profiles_->setEnabled(false);
+        profile_.reset();
+        return;
+    }
+    profiles_->setEnabled(true);
+    if (!current.isEmpty() && setMachineProfile(current)) return;
+    if (setMachineProfile(QStringLiteral("generic-grblhal-4axis"))) return;
+    setMachineProfile(profiles_->itemText(0));
+}
+
+bool MachinePanel::setMachineProfile(const QString& name)
+{
+    const int i = profiles_->findText(name);
+    if (i < 0 || profilesDir_.isEmpty()) return false;
+    try {
+        profile_ = m::loadProfile(std::filesystem::path(profilesDir_.toStdString()) / (name.toStdString() + ".json"));
+    } catch (const core::Error& e) {
+        showMessage(QString::fromStdString(e.what()), true);
+        return false;
+    }
+    profiles_->setCurrentIndex(i);
+    profiles_->setToolTip(QString::fromStdString(profile_->description));
+    if (!job_.empty()) {
+        for (Program& p : job_) estimate(p);
+        const double total = estimatedSeconds();
+        QString text = programLabel_->text();
+        const int cut = text.indexOf(QStringLiteral(" · about "));
+        if (cut >= 0) text = text.left(cut);
+        if (total >= 0) text += tr(" · about %1 on %2").arg(formatEta(total), name);
+        programLabel_->setText(text);
+    }
+    return true;
+}
+
+QString MachinePanel::machineProfileName() const
+{
+    return profile_ ? QString::fromStdString(profile_->name) : QString();
+}
+
+m::ControllerFacts MachinePanel::controllerFacts() const
+{
+    m::ControllerFacts f = facts_;
+    f.workOffset = snapshot_.status.wco;
+    return f;
+}
+
+void MachinePanel::setResumeLine(std::int64_t line)
+{
+    fromLine_->setValue(static_cast<int>(std::clamp<std::int64_t>(line, 0, fromLine_->maximum())));
+}
+
+std::int64_t MachinePanel::resumeLine() const { return fromLine_->value(); }
+
+void MachinePanel::updateResumeLabel()
+{
+    if (fromLine_->value() == 0 || job_.empty()) {
+        resumeLabel_->hide();
+        return;
+    }
+    const int k = std::clamp(resumeProgram_, 0, static_cast<int>(job_.size()) - 1);
+    QString text = tr("Start resumes %1 at line %2").arg(job_[static_cast<std::size_t>(k)].name).arg(fromLine_->value());
+    if (static_cast<std::size_t>(k) + 1 < job_.size())
+        text += tr(", then the next %n program(s)", nullptr, static_cast<int>(job_.size()) - k - 1);
+    text += tr(" (0 = the whole job).");
+    resumeLabel_->setText(text);
+    resumeLabel_->show();
+}
+
+void MachinePanel::suggestResume(std::int64_t lastAck)
+{
+    if (steps_.empty() || stepIndex_ >= steps_.size() || job_.empty()) return;
+    const RunStep st = steps_[stepIndex_];
+    if (st.check) return;
+    const Program& p = job_[st.program];
+    // A resumed run acknowledges its preamble as line N - 1: lastAck stays a program line.
+    if (lastAck <= 0 && st.program == 0 && fromLine_->value() == 0) return; // nothing done yet: start over
+    resumeProgram_ = static_cast<int>(st.program);
+    const std::int64_t next = std::max<std::int64_t>(lastAck + 1, 1);
+    fromLine_->setValue(static_cast<int>(std::min<std::int64_t>(next, fromLine_->maximum())));
+    updateResumeLabel();
+    appendConsole({tr("# resume: %1 from line %2 (last acknowledged line %3); \"From line\" is set, Start resumes there")
+                       .arg(p.name)
+                       .arg(next)
+                       .arg(lastAck)});
+    resumeLabel_->setText(tr("Last acknowledged line of %1: %2. Start resumes at line %3 (From line, pre-filled); "
+                             "check the tool and the work zero first.")
+                              .arg(p.name)
+                              .arg(lastAck)
+                              .arg(next));
 }
 
 void MachinePanel::setCheckFirst(bool on) { checkFirst_->setChecked(on); }
 
 void MachinePanel::startJob()
 {
-    if (program_.empty() || !worker_.isConnected() || jobRunning_) return;
+    if (prompt_ == Prompt::NextProgram) {
+        answerNextProgramPrompt(true);
+        return;
+    }
+    beginRun(false);
+}
+
+void MachinePanel::checkJob() { beginRun(true); }
+
+void MachinePanel::beginRun(bool checkOnly)
+{
+    if (job_.empty() || !worker_.isConnected() || jobRunning_ || snapshot_.busy || !steps_.empty()) return;
+    lastCheckFailed_ = false;
+    const std::int64_t from = checkOnly ? 0 : fromLine_->value();
+    const std::size_t first = from > 0 ? static_cast<std::size_t>(std::clamp(resumeProgram_, 0, static_cast<int>(job_.size()) - 1)) : 0;
+
+    // Preflight: every program that will run, against the profile and the controller.
+    const m::ControllerFacts facts = controllerFacts();
+    QStringList refusals, warnings;
+    if (!profile_) {
+        warnings << tr("# warning: no machine profile: the programs are not checked against the machine");
+    } else {
+        for (std::size_t k = first; k < job_.size(); ++k) {
+            const Program& p = job_[k];
+            const std::string name = p.name.toStdString();
+            m::PreflightReport report;
+            if (checkOnly && !p.moves.errors.empty()) {
+                // For a $C check the controller decides what it accepts (as `fresa send --check`).
+                gcode::InterpretResult moves = p.moves;
+                for (const auto& e : moves.errors)
+                    warnings << tr("# note: %1:%2: %3 (the controller's check decides)")
+                                    .arg(p.name)
+                                    .arg(e.line)
+                                    .arg(QString::fromStdString(e.message));
+                moves.errors.clear();
+                report = m::preflight(moves, *profile_, facts);
+            } else {
+                report = m::preflight(p.moves, *profile_, facts);
+            }
+            for (const m::PreflightFinding& f : report.findings)
+                if (f.severity == m::PreflightFinding::Severity::Warn)
+                    warnings << tr("# warning: %1:%2: %3").arg(p.name).arg(f.line).arg(QString::fromStdString(f.message));
+            if (!report.fits()) refusals << QString::fromStdString(report.refusalText(name)).trimmed();
+        }
+    }
+    if (!warnings.isEmpty()) appendConsole(warnings);
+    if (!refusals.isEmpty()) {
+        const QString text = tr("Not started: the job does not fit %1. Nothing was sent.\n%2")
+                                 .arg(machineProfileName(), refusals.join(QLatin1Char('\n')));
+        showMessage(text, true);
+        Q_EMIT preflightRefused(text);
+        if (interactive_) {
+            QMessageBox box(QMessageBox::Critical, tr("The job does not fit the machine"),
+                            tr("The job does not fit %1; nothing was sent.").arg(machineProfileName()), QMessageBox::Ok,
+                            this);
+            box.setInformativeText(refusals.join(QLatin1Char('\n')).left(1500));
+            box.setDetailedText(refusals.join(QLatin1Char('\n')));
+            box.exec();
+        }
+        return;
+    }
+
+    // What each program sends: its lines, or for the resumed one machine::planResume's.
+    runLines_.assign(job_.size(), {});
+    for (std::size_t k = first; k < job_.size(); ++k) runLines_[k] = job_[k].lines;
+    if (from > 0) {
+        const Program& p = job_[first];
+        m::ResumePlan plan;
+        try {
+            plan = m::planResume(p.text, p.name.toStdString(), from, m::ResumeParams{});
+        } catch (const core::Error& e) {
+            const QString text = tr("Cannot resume %1 at line %2: %3").arg(p.name).arg(from).arg(QString::fromStdString(e.what()));
+            showMessage(text, true);
+            if (interactive_) QMessageBox::warning(this, tr("Cannot resume"), text);
+            return;
+        }
+        runLines_[first] = std::move(plan.lines);
+        QStringList notes;
+        for (const std::string& n : plan.notes) notes << QString::fromStdString(n);
+        QStringList console{tr("# resuming %1 at line %2 (%n preamble line(s) first):", nullptr,
+                               static_cast<int>(plan.preambleLines))
+                                .arg(p.name)
+                                .arg(plan.resumeLine)};
+        for (const QString& n : notes) console << QStringLiteral("#   ") + n;
+        appendConsole(console);
+        Q_EMIT resumePlanned(notes);
+        if (interactive_) {
+            QMessageBox box(QMessageBox::Question, tr("Resume from line %1").arg(plan.resumeLine),
+                            tr("Resume %1 at line %2. Before it, the machine is brought to the state that line "
+                               "expects:")
+                                .arg(p.name)
+                                .arg(plan.resumeLine),
+                            QMessageBox::NoButton, this);
+            box.setInformativeText(QStringLiteral("• ") + notes.join(QStringLiteral("\n• ")));
+            QPushButton* go = box.addButton(tr("Resume"), QMessageBox::AcceptRole);
+            box.addButton(QMessageBox::Cancel);
+            box.exec();
+            if (box.clickedButton() != go) return;
+        }
+    }
+
+    steps_.clear();
+    const bool check = checkOnly || checkFirst_->isChecked();
+    if (check)
+        for (std::size_t k = first; k < job_.size(); ++k) steps_.push_back({k, true});
+    if (!checkOnly)
+        for (std::size_t k = first; k < job_.size(); ++k) steps_.push_back({k, false});
+    stepIndex_ = 0;
+    runStep();
+}
+
+void MachinePanel::runStep()
+{
+    if (stepIndex_ >= steps_.size()) return;
+    const RunStep st = steps_[stepIndex_];
+    const Program& p = job_[st.program];
+    MachineJob j;
+    j.name = p.name;
+    j.lines = runLines_[st.program];
+    if (!st.check) j.secondsAfterLine = p.secondsAfterLine;
+    j.logPath = p.path.isEmpty() ? std::string() : jobLogPath(p.path);
+    j.checkOnly = st.check;
+    programName_ = p.name;
     jobRunning_ = true;
-    worker_.startJob(programName_, program_, checkFirst_->isChecked(), false);
+    worker_.startJob(std::move(j));
     updateButtons();
 }
 
-void MachinePanel::checkJob()
+double MachinePanel::jobSecondsFrom(std::size_t step) const
 {
-    if (program_.empty() || !worker_.isConnected() || jobRunning_) return;
-    jobRunning_ = true;
-    worker_.startJob(programName_, program_, true, true);
-    updateButtons();
+    double total = 0.0;
+    for (std::size_t i = step; i < steps_.size(); ++i) {
+        if (steps_[i].check) continue;
+        const Program& p = job_[steps_[i].program];
+        if (!p.secondsAfterLine.empty()) total += p.secondsAfterLine.front();
+    }
+    return total;
 }
 
 void MachinePanel::pauseJob() { worker_.pause(); }
-void MachinePanel::resumeJob() { worker_.resume(); }
+
+void MachinePanel::resumeJob()
+{
+    if (prompt_ == Prompt::Pause) {
+        answerPausePrompt(true);
+        return;
+    }
+    worker_.resume();
+}
 
 void MachinePanel::stopJob()
 {
+    if (prompt_ == Prompt::NextProgram) {
+        answerNextProgramPrompt(false);
+        return;
+    }
+    prompt_ = Prompt::None;
     pendingPrompt_.clear();
     worker_.stop();
 }
@@ -874,16 +1339,26 @@ void MachinePanel::onProgress(const MachineJobProgress& p)
     progress_ = p;
     bar_->setRange(0, static_cast<int>(std::min<std::size_t>(std::max<std::size_t>(p.total, 1), 1u << 30)));
     bar_->setValue(static_cast<int>(std::min<std::size_t>(p.acknowledged, 1u << 30)));
-    lineLabel_->setText(tr("%1line %2 · %3 of %4 acknowledged · elapsed %5 · ETA %6")
+    lineLabel_->setText(tr("%1line %2 · %3 of %4 acknowledged · elapsed %5")
                             .arg(p.checking ? tr("Check: ") : QString())
                             .arg(p.lastAcknowledgedSourceLine)
                             .arg(p.acknowledged)
                             .arg(p.total)
-                            .arg(formatDuration(p.elapsedSeconds), formatDuration(p.etaSeconds)));
+                            .arg(formatEta(p.elapsedSeconds)));
+    if (p.checking) {
+        etaLabel_->setText(tr("Check run"));
+        return;
+    }
+    const double later = p.etaEstimated && p.etaSeconds >= 0 ? jobSecondsFrom(stepIndex_ + 1) : 0.0;
+    etaLabel_->setText(tr("ETA %1").arg(formatEta(p.etaSeconds < 0 ? p.etaSeconds : p.etaSeconds + later)));
+    if (later > 0)
+        lineLabel_->setText(lineLabel_->text() + tr(" · this program %1, later programs %2")
+                                                     .arg(formatEta(p.etaSeconds), formatEta(later)));
 }
 
 void MachinePanel::onErrorPrompt(const MachineJobError& error)
 {
+    prompt_ = Prompt::Error;
     pendingPrompt_ = tr("Line %1 '%2' was rejected: %3\nThe machine is on feed hold. Continue with the next line, or "
                         "stop the job?")
                          .arg(error.sourceLine)
@@ -901,10 +1376,63 @@ void MachinePanel::onErrorPrompt(const MachineJobError& error)
 
 void MachinePanel::answerErrorPrompt(bool continueJob)
 {
-    if (pendingPrompt_.isEmpty()) return;
+    if (prompt_ != Prompt::Error) return;
+    prompt_ = Prompt::None;
     pendingPrompt_.clear();
     if (continueJob) worker_.continueAfterError();
     else worker_.stop();
+    updateButtons();
+}
+
+void MachinePanel::onControllerHeld(qint64 line)
+{
+    if (!jobRunning_ || prompt_ != Prompt::None) return;
+    const std::size_t k = stepIndex_ < steps_.size() ? steps_[stepIndex_].program : 0;
+    const QString msg = line > 0 && k < job_.size() ? pauseMessage(job_[k].text, line) : QString();
+    prompt_ = Prompt::Pause;
+    pendingPrompt_ = line > 0 ? tr("Program paused at line %1%2. Change the tool, then Continue.")
+                                    .arg(line)
+                                    .arg(msg.isEmpty() ? QString() : QStringLiteral(": ") + msg)
+                              : tr("The controller holds the job (its hold button or the door?). Continue when it is "
+                                   "safe, or stop the job.");
+    showMessage(pendingPrompt_, false);
+    updateButtons();
+    Q_EMIT pausePrompted(pendingPrompt_);
+    if (!interactive_) return;
+    QMessageBox box(QMessageBox::Information, line > 0 ? tr("Program pause (M0)") : tr("Hold"), pendingPrompt_,
+                    QMessageBox::NoButton, this);
+    QPushButton* go = box.addButton(tr("Continue"), QMessageBox::AcceptRole);
+    box.addButton(tr("Stop the job"), QMessageBox::RejectRole);
+    box.exec();
+    answerPausePrompt(box.clickedButton() == go);
+}
+
+void MachinePanel::answerPausePrompt(bool continueJob)
+{
+    if (prompt_ != Prompt::Pause) return;
+    prompt_ = Prompt::None;
+    pendingPrompt_.clear();
+    showMessage(continueJob ? tr("Continuing %1…").arg(programName_) : tr("Stopping…"), false);
+    if (continueJob) worker_.resume();
+    else worker_.stop();
+    updateButtons();
+}
+
+void MachinePanel::answerNextProgramPrompt(bool start)
+{
+    if (prompt_ != Prompt::NextProgram) return;
+    prompt_ = Prompt::None;
+    pendingPrompt_.clear();
+    if (start) {
+        runStep();
+        return;
+    }
+    const std::size_t next = steps_[stepIndex_].program;
+    showMessage(tr("Job ended before %1: %2 of %3 programs sent.").arg(job_[next].name).arg(next).arg(job_.size()), false);
+    resumeProgram_ = static_cast<int>(next);
+    fromLine_->setValue(1);
+    updateResumeLabel();
+    steps_.clear();
     updateButtons();
 }
 
@@ -919,15 +1447,85 @@ void MachinePanel::onAlarm(int code, const QString& text)
 void MachinePanel::onJobEnded(machine::StreamState state, const QString& message)
 {
     jobRunning_ = false;
+    prompt_ = Prompt::None;
     pendingPrompt_.clear();
+    const bool inRun = stepIndex_ < steps_.size();
+    const RunStep st = inRun ? steps_[stepIndex_] : RunStep{};
+    const bool ok = state == m::StreamState::Finished && !(st.check && lastCheckFailed_);
     switch (state) {
     case m::StreamState::Finished:
-        showMessage(message.isEmpty() ? tr("%1 done: %2 lines acknowledged.").arg(programName_).arg(progress_.acknowledged)
-                                      : message.left(1).toUpper() + message.mid(1) + QLatin1Char('.'),
-                    false);
+        if (!(st.check && lastCheckFailed_))
+            showMessage(message.isEmpty() ? tr("%1 done: %2 lines acknowledged.").arg(programName_).arg(progress_.acknowledged)
+                                          : message.left(1).toUpper() + message.mid(1) + QLatin1Char('.'),
+                        false);
         break;
     case m::StreamState::Stopped: showMessage(tr("Stopped: %1").arg(message), false); break;
     default: showMessage(message, true);
+    }
+    if (inRun) {
+        if (ok && stepIndex_ + 1 < steps_.size()) {
+            ++stepIndex_;
+            const RunStep next = steps_[stepIndex_];
+            if (!next.check && !st.check) {
+                // The next program of the job: its mounting and zeroing first.
+                const Program& p = job_[next.program];
+                QStringList header;
+                for (QString h : p.header) {
+                    if (h.startsWith(QLatin1Char('(')) && h.endsWith(QLatin1Char(')'))) h = h.mid(1, h.size() - 2);
+                    header << h.trimmed();
+                }
+                prompt_ = Prompt::NextProgram;
+                pendingPrompt_ = tr("%1 finished. Next: program %2 of %3, %4.")
+                                     .arg(job_[st.program].name)
+                                     .arg(next.program + 1)
+                                     .arg(job_.size())
+                                     .arg(p.name);
+                if (!header.isEmpty()) pendingPrompt_ += QStringLiteral("\n\n") + header.join(QLatin1Char('\n'));
+                pendingPrompt_ += QStringLiteral("\n\n") + tr("Mount and zero as described (jog and zero here), then "
+                                                              "Start %1.").arg(p.name);
+                showMessage(pendingPrompt_, false);
+                updateButtons();
+                Q_EMIT jobEnded(state, message);
+                Q_EMIT nextProgramPrompted(pendingPrompt_);
+                if (interactive_) {
+                    // Not modal: the operator jogs and zeroes in the panel meanwhile.
+                    auto* box = new QMessageBox(QMessageBox::Information, tr("Next program: %1").arg(p.name),
+                                                pendingPrompt_, QMessageBox::NoButton, this);
+                    box->setAttribute(Qt::WA_DeleteOnClose);
+                    box->setModal(false);
+                    QPushButton* go = box->addButton(tr("Start %1").arg(p.name), QMessageBox::AcceptRole);
+                    QPushButton* end = box->addButton(tr("End the job here"), QMessageBox::RejectRole);
+                    connect(box, &QMessageBox::buttonClicked, this, [this, go, end](QAbstractButton* b) {
+                        if (b == go) answerNextProgramPrompt(true);
+                        else if (b == end) answerNextProgramPrompt(false);
+                    });
+                    box->show();
+                }
+                return;
+            }
+            if (!next.check && st.check) appendConsole({tr("# check passed: streaming for real")});
+            runStep();
+            updateButtons();
+            Q_EMIT jobEnded(state, message);
+            return;
+        }
+        if (ok) {
+            if (!st.check) {
+                const int n = static_cast<int>(std::count_if(steps_.begin(), steps_.end(), [](const RunStep& r) { return !r.check; }));
+                if (job_.size() > 1) showMessage(tr("Job done: %n program(s) sent.", nullptr, n), false);
+                resumeProgram_ = 0;
+                fromLine_->setValue(0);
+                updateResumeLabel();
+            }
+            steps_.clear();
+            updateButtons();
+            Q_EMIT jobEnded(state, message);
+            Q_EMIT jobCompleted();
+            return;
+        }
+        if (!st.check && (state == m::StreamState::Stopped || state == m::StreamState::Alarm || state == m::StreamState::Error))
+            suggestResume(progress_.lastAcknowledgedSourceLine);
+        steps_.clear();
     }
     updateButtons();
     Q_EMIT jobEnded(state, message);
@@ -935,13 +1533,14 @@ void MachinePanel::onJobEnded(machine::StreamState state, const QString& message
 
 void MachinePanel::onCheckFinished(const QStringList& errors, bool complete)
 {
+    lastCheckFailed_ = !errors.isEmpty() || !complete;
     if (!errors.isEmpty()) {
-        QStringList lines{tr("# check: %n line(s) rejected", nullptr, static_cast<int>(errors.size()))};
+        QStringList lines{tr("# check of %1: %n line(s) rejected", nullptr, static_cast<int>(errors.size())).arg(programName_)};
         for (const QString& e : errors) lines << QStringLiteral("#   ") + e;
         appendConsole(lines);
-        const QString text = tr("The check rejected %n line(s); nothing was cut. First: %1", nullptr,
+        const QString text = tr("The check of %1 rejected %n line(s); nothing was cut. First: %2", nullptr,
                                 static_cast<int>(errors.size()))
-                                 .arg(errors.front());
+                                 .arg(programName_, errors.front());
         showMessage(text, true);
         if (interactive_) {
             QMessageBox box(QMessageBox::Warning, tr("Check failed"), text, QMessageBox::Ok, this);
@@ -949,7 +1548,7 @@ void MachinePanel::onCheckFinished(const QStringList& errors, bool complete)
             box.exec();
         }
     } else if (complete) {
-        showMessage(tr("Check passed: no line rejected."), false);
+        showMessage(tr("Check of %1 passed: no line rejected.").arg(programName_), false);
     }
     Q_EMIT checkEnded(errors);
 }
@@ -959,22 +1558,28 @@ void MachinePanel::updateButtons()
     const bool connected = worker_.isConnected();
     const m::StreamState s = snapshot_.stream;
     const bool running = jobRunning_ || snapshot_.busy;
-    const bool hasProgram = !program_.empty();
+    const bool between = prompt_ == Prompt::NextProgram; // between two programs: jog and zero allowed
+    const bool hasProgram = !job_.empty();
     connect_->setText(connected || connecting_ ? tr("Disconnect") : tr("Connect"));
     linkKind_->setEnabled(!connected && !connecting_);
     linkPages_->setEnabled(!connected && !connecting_);
+    linkPages_->setVisible(!connected && !connecting_); // the link label says where, once connected
     const bool idle = connected && !running;
     jogBox_->setEnabled(idle);
     for (QToolButton* z : zero_) z->setEnabled(idle);
-    check_->setEnabled(idle && hasProgram);
+    check_->setEnabled(idle && hasProgram && !between);
     start_->setEnabled(idle && hasProgram);
-    pause_->setEnabled(connected && s == m::StreamState::Running);
-    resume_->setEnabled(connected && s == m::StreamState::Paused);
-    stop_->setEnabled(connected && (s == m::StreamState::Running || s == m::StreamState::Paused ||
+    start_->setText(between && stepIndex_ < steps_.size() ? tr("Start %1").arg(job_[steps_[stepIndex_].program].name)
+                                                          : tr("Start"));
+    pause_->setEnabled(connected && s == m::StreamState::Running && prompt_ != Prompt::Pause);
+    resume_->setEnabled(connected && (s == m::StreamState::Paused || prompt_ == Prompt::Pause));
+    stop_->setEnabled(connected && (s == m::StreamState::Running || s == m::StreamState::Paused || between ||
                                     (s == m::StreamState::Error && running)));
-    checkFirst_->setEnabled(!running);
-    open_->setEnabled(!running);
-    programs_->setEnabled(!running && programs_->count() > 1);
+    checkFirst_->setEnabled(!running && !between);
+    fromLine_->setEnabled(!running && !between);
+    open_->setEnabled(!running && !between);
+    profiles_->setEnabled(!running && !between && profiles_->count() > 0 && profile_.has_value());
+    programs_->setEnabled(!running && !between && programs_->count() > 1);
     commandLine_->setEnabled(idle);
 }
 

@@ -4,6 +4,7 @@
 
 #include "fresa/core/error.hpp"
 #include "fresa/machine/grbl_codes.hpp"
+#include "fresa/machine/job_log.hpp"
 #include "fresa/machine/pty_transport.hpp"
 #include "fresa/machine/tcp_transport.hpp"
 
@@ -104,6 +105,24 @@ m::SimServerOptions builtInSimulator()
     return o;
 }
 
+bool isProgramPause(std::string_view text)
+{
+    for (std::size_t i = 0; i < text.size(); ++i) {
+        if (text[i] != 'M') continue;
+        std::size_t j = i + 1;
+        int value = 0;
+        std::size_t digits = 0;
+        while (j < text.size() && text[j] >= '0' && text[j] <= '9' && digits < 4) {
+            value = value * 10 + (text[j] - '0');
+            ++j;
+            ++digits;
+        }
+        if (digits == 0 || (j < text.size() && (text[j] == '.' || (text[j] >= '0' && text[j] <= '9')))) continue;
+        if (value == 0 || value == 1) return true;
+    }
+    return false;
+}
+
 std::vector<m::Realtime> overrideCommands(Override kind, int percent)
 {
     using R = m::Realtime;
@@ -136,11 +155,15 @@ std::string jogCommand(int axis, double distance, double feed)
 
 class MachineEngine final : public QObject {
 public:
-    explicit MachineEngine(MachineWorker* owner) : owner_(owner) {}
+
+    explicit MachineEngine(MachineWorker* owner, std::shared_ptr<std::atomic<int>> streamers)
+        : owner_(owner), streamers_(std::move(streamers))
+    {
+    }
 
     void connectTo(const MachineLink& link);
     void disconnectLink(bool byUser);
-    void startJob(const QString& name, std::vector<m::StreamLine> lines, bool checkFirst, bool checkOnly);
+    void startJob(MachineJob job);
     void pause() { guard([&] { if (streamer_) streamer_->pause(); }); }
     void resume() { guard([&] { if (streamer_) streamer_->resume(); }); }
     void stop();
@@ -153,7 +176,13 @@ public:
 private:
     enum class Phase { None, CheckEntering, Checking, CheckLeaving, Streaming };
 
-    std::unique_ptr<m::GrblStreamer> makeStreamer(bool check);
+    std::unique_ptr<m::GrblStreamer> makeStreamer();
+    /// Switches the one streamer between job and $C check parameters (no job active).
+    void applyParams(bool check);
+    void openLog(const std::string& path);
+    void beginLog(std::size_t lines);
+    void endLog(m::StreamState state);
+    void watchHold();
     void step();
     void afterPoll(bool force);
     void onStateChange(m::StreamState from, m::StreamState to);
@@ -169,14 +198,18 @@ private:
     template <typename F> void post(F&& f) { owner_->post(std::forward<F>(f)); }
 
     MachineWorker* owner_; ///< only for post(): never dereferenced here otherwise
+    std::shared_ptr<std::atomic<int>> streamers_;
     QTimer* timer_ = nullptr;
+    Clock::time_point streamerMade_{};
     std::unique_ptr<m::SimServer> sim_;
     std::unique_ptr<m::Transport> link_;
     std::unique_ptr<m::GrblStreamer> streamer_;
     m::ControllerInfo info_;
+    m::ControllerFacts facts_;
     int rxBuffer_ = 128;
     std::string axes_ = kAxisLetters;
     bool showStatus_ = false;
+    bool announced_ = false; ///< connected was posted: snapshots may follow (never before it)
 
     // The job.
     Phase phase_ = Phase::None;
@@ -192,6 +225,14 @@ private:
     m::StreamState lastState_ = m::StreamState::Idle;
     std::size_t errorsSeen_ = 0; ///< job errors already prompted for
     std::optional<m::CommandResult> enterResult_; ///< the reply to "$C" entering check mode
+    std::vector<double> secondsAfterLine_;
+    bool estimating_ = false;        ///< the job streaming now has a time estimate
+    double motionSeconds_ = 0.0;     ///< time the job ran without a hold, s
+    Clock::time_point lastTick_{};
+    std::unique_ptr<m::JobLog> jobLog_;
+    bool logBegun_ = false;
+    bool holdReported_ = false;      ///< controllerHeld sent for the current hold
+    std::size_t pauseSearchFrom_ = 0; ///< job index after the last M0 reported
 
     QStringList console_;
     std::size_t consoleDropped_ = 0;
@@ -218,13 +259,11 @@ template <typename F> void MachineEngine::guard(F&& f)
     afterPoll(true);
 }
 
-std::unique_ptr<m::GrblStreamer> MachineEngine::makeStreamer(bool check)
+namespace {
+
+m::StreamerParams streamerParams(bool check)
 {
     m::StreamerParams p;
-    // The size the current streamer uses: it may have learnt a smaller true size from an
-    // idle status report (grblHAL's ring buffer keeps one byte free).
-    if (streamer_) rxBuffer_ = streamer_->rxBufferSize();
-    p.rxBufferSize = rxBuffer_;
     p.readTimeoutMs = 10;
     p.linkTimeoutMs = 10000; // no byte for 10 s while a reply is due: the link is dead
     if (check) {
@@ -234,15 +273,99 @@ std::unique_ptr<m::GrblStreamer> MachineEngine::makeStreamer(bool check)
         p.holdOnError = false;
         p.waitForIdle = false;
     }
+    return p;
+}
+
+} // namespace
+
+std::unique_ptr<m::GrblStreamer> MachineEngine::makeStreamer()
+{
+    m::StreamerParams p = streamerParams(false);
+    p.rxBufferSize = 128; // until $I tells
     auto s = std::make_unique<m::GrblStreamer>(*link_, p);
+    streamerMade_ = Clock::now();
+    streamers_->fetch_add(1);
     s->setLogCallback([this](const m::LogEvent& e) { log(e); });
     s->setStatusCallback([this](const m::MachineStatus&) { postSnapshot(); });
     return s;
 }
 
+void MachineEngine::applyParams(bool check)
+{
+    if (!streamer_) return;
+    // setParams keeps the RX buffer size in use ($I's, or a smaller true size learnt from
+    // an idle status report: grblHAL's ring buffer keeps one byte free).
+    streamer_->setParams(streamerParams(check));
+}
+
+void MachineEngine::openLog(const std::string& path)
+{
+    jobLog_.reset();
+    logBegun_ = false;
+    if (path.empty()) return;
+    try {
+        m::JobLogOptions o;
+        o.firmware = info_.firmware;
+        o.syncEvery = 64;
+        jobLog_ = std::make_unique<m::JobLog>(path, o);
+        note("job log: " + path);
+    } catch (const core::Error& e) {
+        note(std::string("no job log: ") + e.what());
+    }
+}
+
+void MachineEngine::beginLog(std::size_t lines)
+{
+    if (!jobLog_ || !link_) return;
+    try {
+        jobLog_->begin(jobName_.toStdString(), lines, link_->describe());
+        logBegun_ = true;
+    } catch (const core::Error& e) {
+        note(std::string("job log dropped: ") + e.what());
+        jobLog_.reset();
+    }
+}
+
+void MachineEngine::endLog(m::StreamState state)
+{
+    if (!jobLog_ || !logBegun_ || !streamer_) return;
+    logBegun_ = false;
+    try {
+        jobLog_->end(state, streamer_->stats(), Clock::now() - streamerMade_);
+    } catch (const core::Error& e) {
+        note(std::string("job log dropped: ") + e.what());
+        jobLog_.reset();
+    }
+}
+
+void MachineEngine::watchHold()
+{
+    if (!streamer_ || phase_ != Phase::Streaming) return;
+    if (!streamer_->heldByController()) {
+        holdReported_ = false;
+        return;
+    }
+    if (holdReported_) return;
+    holdReported_ = true;
+    // The program pause the controller reached: the first M0/M1 sent after the last one
+    // reported (holds come in program order); none: the machine's own hold.
+    std::int64_t line = 0;
+    const std::size_t sent = std::min(streamer_->stats().sent, lines_.size());
+    for (std::size_t i = pauseSearchFrom_; i < sent; ++i)
+        if (isProgramPause(lines_[i].text)) {
+            line = lines_[i].sourceLine;
+            pauseSearchFrom_ = i + 1;
+            break;
+        }
+    note(line > 0 ? "program pause (M0) at line " + std::to_string(line) + ": waiting for the operator"
+                  : std::string("the controller holds (its hold button or door?): waiting for the operator"));
+    post([o = owner_, line] { Q_EMIT o->controllerHeld(line); });
+}
+
 void MachineEngine::connectTo(const MachineLink& link)
 {
     disconnectLink(true);
+    announced_ = false;
     try {
         if (link.kind == MachineLink::Kind::Simulator) {
             m::SimServerOptions o = link.simulator;
@@ -257,7 +380,7 @@ void MachineEngine::connectTo(const MachineLink& link)
             link_ = m::openTransport(link.port, link.baud);
         }
         rxBuffer_ = 128;
-        streamer_ = makeStreamer(false);
+        streamer_ = makeStreamer();
         // The banner (a board that resets on open prints it), else ask for one.
         if (!streamer_->awaitWelcome(2500ms)) {
             streamer_->sendRealtime(m::Realtime::SoftReset);
@@ -268,6 +391,17 @@ void MachineEngine::connectTo(const MachineLink& link)
         info_ = streamer_->identify(5s);
         rxBuffer_ = streamer_->rxBufferSize();
         axes_ = info_.axisLetters.empty() ? std::string(kAxisLetters) : info_.axisLetters;
+        facts_ = m::ControllerFacts{};
+        facts_.axisLetters = info_.axisLetters;
+        // Soft limits ($20) and max travel ($130..$132) for the preflight check.
+        try {
+            const m::CommandResult r = streamer_->runCommand("$$", 5s);
+            if (r.ok) m::readTravelSettings(r.responses, facts_);
+        } catch (const m::DisconnectedError&) {
+            throw;
+        } catch (const core::Error& e) {
+            note(std::string("no settings from $$: ") + e.what());
+        }
     } catch (const core::Error& e) {
         std::string message = link.describe() + ": " + e.what();
         streamer_.reset();
@@ -289,10 +423,12 @@ void MachineEngine::connectTo(const MachineLink& link)
     timer_->start();
     post([o = owner_, d = qs(link.kind == MachineLink::Kind::Simulator ? "built-in simulator (" + link_->describe() + ")"
                                                                       : link_->describe()),
-          c = qs(controller)] {
+          c = qs(controller), f = facts_] {
         o->connected_ = true;
         Q_EMIT o->connected(d, c);
+        Q_EMIT o->controllerFacts(f);
     });
+    announced_ = true;
     postSnapshot();
     flushConsole(true);
 }
@@ -300,8 +436,11 @@ void MachineEngine::connectTo(const MachineLink& link)
 void MachineEngine::disconnectLink(bool byUser)
 {
     if (timer_ != nullptr) timer_->stop();
+    announced_ = false;
     const bool had = link_ != nullptr;
     const QString job = jobName_;
+    if (phase_ != Phase::None) endLog(m::StreamState::Disconnected);
+    jobLog_.reset();
     streamer_.reset();
     link_.reset();
     sim_.reset();
@@ -320,7 +459,10 @@ void MachineEngine::disconnectLink(bool byUser)
 void MachineEngine::lostLink(const std::string& message, std::int64_t lastAck)
 {
     const QString job = phase_ != Phase::None ? jobName_ : QString();
+    announced_ = false;
     note("link lost: " + message);
+    if (phase_ != Phase::None) endLog(m::StreamState::Disconnected);
+    jobLog_.reset();
     flushConsole(true);
     if (timer_ != nullptr) timer_->stop();
     streamer_.reset();
@@ -334,8 +476,10 @@ void MachineEngine::lostLink(const std::string& message, std::int64_t lastAck)
     });
 }
 
-void MachineEngine::startJob(const QString& name, std::vector<m::StreamLine> lines, bool checkFirst, bool checkOnly)
+void MachineEngine::startJob(MachineJob job)
 {
+    const QString name = job.name;
+    std::vector<m::StreamLine>& lines = job.lines;
     if (!streamer_) {
         post([o = owner_] { Q_EMIT o->jobFailed(QObject::tr("Not connected to a controller.")); });
         return;
@@ -363,11 +507,13 @@ void MachineEngine::startJob(const QString& name, std::vector<m::StreamLine> lin
         }
     jobName_ = name;
     lines_ = std::move(lines);
-    checkFirst_ = checkFirst || checkOnly;
-    checkOnly_ = checkOnly;
+    secondsAfterLine_ = std::move(job.secondsAfterLine);
+    checkFirst_ = job.checkFirst || job.checkOnly;
+    checkOnly_ = job.checkOnly;
+    openLog(job.logPath);
     if (checkFirst_) {
         guard([&] {
-            streamer_ = makeStreamer(true);
+            applyParams(true);
             phase_ = Phase::CheckEntering;
             note("check mode: $C");
             enterResult_.reset();
@@ -398,6 +544,12 @@ void MachineEngine::startStreaming(bool check)
     jobStart_ = Clock::now();
     lastProgress_ = {};
     errorsSeen_ = 0;
+    holdReported_ = false;
+    pauseSearchFrom_ = 0;
+    estimating_ = !check && !secondsAfterLine_.empty();
+    motionSeconds_ = 0.0;
+    lastTick_ = jobStart_;
+    beginLog(lines_.size());
     post([o = owner_, n = jobName_, count = static_cast<qulonglong>(lines_.size()), check] {
         Q_EMIT o->jobStarted(n, count, check);
     });
@@ -410,16 +562,10 @@ void MachineEngine::stop()
         if (!streamer_) return;
         const m::StreamState s = streamer_->state();
         if (phase_ == Phase::CheckEntering) return; // the $C reply comes at once; stop the check run then
-        if (s == m::StreamState::Error && phase_ == Phase::Streaming) {
-            // Stop after an error prompt: the controller holds; reset it so it keeps its
-            // position and forgets the buffered lines, as stop() does while running.
-            streamer_->sendRealtime(m::Realtime::SoftReset);
-            phase_ = Phase::None;
-            const QString message = qs(streamer_->stats().message);
-            postSnapshot(); // busy = false before the end is reported
-            post([o = owner_, message] { Q_EMIT o->jobEnded(m::StreamState::Error, message); });
-            return;
-        }
+        if (s == m::StreamState::Error && !(phase_ == Phase::Streaming && streamer_->errorResumable())) return;
+        // Running, Paused, held by the controller (M0), or held after an error:N reply: feed
+        // hold, then a soft reset once held; the controller keeps its position and forgets
+        // the buffered lines. The job ends Stopped.
         streamer_->stop();
     });
 }
@@ -485,8 +631,8 @@ void MachineEngine::afterPoll(bool force)
                                         .arg(r.errorCode != 0 ? qs(m::describeError(r.errorCode, info_.firmware))
                                                               : QObject::tr("it reset"));
             phase_ = Phase::None;
-            streamer_ = makeStreamer(false);
-            lastState_ = streamer_->state();
+            applyParams(false);
+            jobLog_.reset();
             post([o = owner_, message] { Q_EMIT o->jobFailed(message); });
         }
         if (!streamer_) return;
@@ -497,7 +643,16 @@ void MachineEngine::afterPoll(bool force)
         const bool banner = streamer_->welcomeCount() > welcomesBeforeLeave_;
         if (leaveReplied_ && (banner || Clock::now() - leaveTime_ > 3s)) finishCheck();
     }
+    watchHold();
     const auto now = Clock::now();
+    if (phase_ == Phase::Streaming) {
+        // Motion time: the job Running and the machine not held.
+        const m::MachineState ms = streamer_->machineStatus().state;
+        if (streamer_->state() == m::StreamState::Running && ms != m::MachineState::Hold &&
+            ms != m::MachineState::Door && ms != m::MachineState::Alarm)
+            motionSeconds_ += std::chrono::duration<double>(now - lastTick_).count();
+        lastTick_ = now;
+    }
     if ((phase_ == Phase::Streaming || phase_ == Phase::Checking) && (force || now - lastProgress_ >= kProgressPeriod)) {
         lastProgress_ = now;
         postProgress();
@@ -528,13 +683,15 @@ void MachineEngine::onStateChange(m::StreamState, m::StreamState to)
             post([o = owner_, errors, complete] { Q_EMIT o->checkFinished(errors, complete); });
             if (to == m::StreamState::Stopped || to == m::StreamState::Alarm) {
                 // The reset already left check mode (GRBL clears it on reset).
+                endLog(to);
+                jobLog_.reset();
                 phase_ = Phase::None;
-                streamer_ = makeStreamer(false);
-                lastState_ = streamer_->state();
+                applyParams(false);
                 postSnapshot(); // busy = false before the end is reported
                 post([o = owner_, to, msg = qs(st.message)] { Q_EMIT o->jobEnded(to, msg); });
                 return;
             }
+            endLog(to);
             phase_ = Phase::CheckLeaving;
             welcomesBeforeLeave_ = streamer_->welcomeCount();
             leaveReplied_ = false;
@@ -557,6 +714,8 @@ void MachineEngine::onStateChange(m::StreamState, m::StreamState to)
             postProgress();
             post([o = owner_, err] { Q_EMIT o->errorPrompt(err); });
         } else {
+            endLog(to);
+            jobLog_.reset();
             phase_ = Phase::None;
             postProgress();
             postSnapshot(); // busy = false before the end is reported
@@ -564,6 +723,8 @@ void MachineEngine::onStateChange(m::StreamState, m::StreamState to)
         }
         break;
     case m::StreamState::Alarm: {
+        endLog(to);
+        jobLog_.reset();
         phase_ = Phase::None;
         postProgress();
         const int code = st.alarmCode.value_or(0);
@@ -575,6 +736,8 @@ void MachineEngine::onStateChange(m::StreamState, m::StreamState to)
     }
     case m::StreamState::Finished:
     case m::StreamState::Stopped:
+        endLog(to);
+        jobLog_.reset();
         phase_ = Phase::None;
         postProgress();
         postSnapshot(); // busy = false before the end is reported
@@ -587,9 +750,10 @@ void MachineEngine::onStateChange(m::StreamState, m::StreamState to)
 void MachineEngine::finishCheck()
 {
     const bool run = checkFirst_ && !checkOnly_;
-    streamer_ = makeStreamer(false);
+    applyParams(false);
     lastState_ = streamer_->state();
     phase_ = Phase::None;
+    if (!run) jobLog_.reset();
     if (run) {
         note("check passed: streaming " + jobName_.toStdString());
         startStreaming(false);
@@ -603,7 +767,7 @@ void MachineEngine::finishCheck()
 
 void MachineEngine::postSnapshot()
 {
-    if (!streamer_) return;
+    if (!streamer_ || !announced_) return;
     MachineSnapshot snap;
     snap.status = streamer_->machineStatus();
     snap.stream = streamer_->state();
@@ -623,8 +787,22 @@ void MachineEngine::postProgress()
     p.acknowledged = st.acknowledged;
     p.lastAcknowledgedSourceLine = st.lastAcknowledgedSourceLine;
     p.elapsedSeconds = std::chrono::duration<double>(Clock::now() - jobStart_).count();
-    // ETA from the rate so far, once there is enough of it to mean something.
-    if (st.acknowledged >= 1 && st.totalLines > 0 && p.elapsedSeconds > 1.0) {
+    if (estimating_ && !lines_.empty()) {
+        // The time estimate: what follows the last acknowledged line; but the controller
+        // acknowledges a line when it enters its planner, well before it is cut, so never
+        // less than the job's estimate minus the time it has been moving.
+        const auto at = [&](std::int64_t line) {
+            const auto i = static_cast<std::size_t>(std::max<std::int64_t>(line, 0));
+            return i < secondsAfterLine_.size() ? secondsAfterLine_[i] : 0.0;
+        };
+        const double afterAck = at(st.lastAcknowledgedSourceLine);
+        const double whole = at(lines_.front().sourceLine - 1);
+        p.etaSeconds = streamer_->state() == m::StreamState::Finished
+                           ? 0.0
+                           : std::max(afterAck, std::max(0.0, whole - motionSeconds_));
+        p.etaEstimated = true;
+    } else if (st.acknowledged >= 1 && st.totalLines > 0 && p.elapsedSeconds > 1.0) {
+        // ETA from the rate so far, once there is enough of it to mean something.
         const double rate = static_cast<double>(st.acknowledged) / p.elapsedSeconds;
         p.etaSeconds = static_cast<double>(st.totalLines - std::min(st.totalLines, st.acknowledged)) / rate;
     }
@@ -637,6 +815,15 @@ void MachineEngine::postProgress()
 void MachineEngine::log(const m::LogEvent& e)
 {
     using K = m::LogEvent::Kind;
+    if (jobLog_ && logBegun_) {
+        try {
+            jobLog_->record(e);
+        } catch (const core::Error& err) {
+            jobLog_.reset();
+            logBegun_ = false;
+            console_.push_back(qs(std::string("# job log dropped: ") + err.what()));
+        }
+    }
     if (console_.size() >= kMaxConsoleBatch) {
         if (e.kind != K::StateChanged) {
             ++consoleDropped_;
@@ -678,7 +865,9 @@ void MachineEngine::flushConsole(bool force)
 
 // ------------------------------------------------------------------------------------------
 
-MachineWorker::MachineWorker(QObject* parent) : QObject(parent), thread_(new QThread), engine_(new MachineEngine(this))
+MachineWorker::MachineWorker(QObject* parent)
+    : QObject(parent), streamers_(std::make_shared<std::atomic<int>>(0)), thread_(new QThread),
+      engine_(new MachineEngine(this, streamers_))
 {
     thread_->setObjectName(QStringLiteral("fresa machine link"));
     engine_->moveToThread(thread_);
@@ -702,13 +891,22 @@ MachineWorker::~MachineWorker()
 
 void MachineWorker::connectTo(const MachineLink& link) { FRESA_ENGINE(connectTo(link)); }
 void MachineWorker::disconnectLink() { FRESA_ENGINE(disconnectLink(true)); }
-void MachineWorker::startJob(const QString& name, std::vector<machine::StreamLine> lines, bool checkFirst, bool checkOnly)
+void MachineWorker::startJob(MachineJob job)
 {
     MachineEngine* e = engine_;
-    auto shared = std::make_shared<std::vector<machine::StreamLine>>(std::move(lines));
-    QMetaObject::invokeMethod(
-        e, [=] { e->startJob(name, std::move(*shared), checkFirst, checkOnly); }, Qt::QueuedConnection);
+    auto shared = std::make_shared<MachineJob>(std::move(job));
+    QMetaObject::invokeMethod(e, [=] { e->startJob(std::move(*shared)); }, Qt::QueuedConnection);
 }
+void MachineWorker::startJob(const QString& name, std::vector<machine::StreamLine> lines, bool checkFirst, bool checkOnly)
+{
+    MachineJob job;
+    job.name = name;
+    job.lines = std::move(lines);
+    job.checkFirst = checkFirst;
+    job.checkOnly = checkOnly;
+    startJob(std::move(job));
+}
+int MachineWorker::streamersCreated() const { return streamers_->load(); }
 void MachineWorker::pause() { FRESA_ENGINE(pause()); }
 void MachineWorker::resume() { FRESA_ENGINE(resume()); }
 void MachineWorker::stop() { FRESA_ENGINE(stop()); }

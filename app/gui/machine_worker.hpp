@@ -13,10 +13,18 @@
 // Job control follows issue 6: start, pause (feed hold), resume (cycle start), stop (feed
 // hold, then soft reset once held), check mode ($C run of the whole job, every error line
 // reported, then $C off and the controller's reset), and on error:N mid-job the streamer
-// holds and the UI is asked whether to continue (continueAfterError) or stop.
+// holds and the UI is asked whether to continue (continueAfterError) or stop (stop(): the
+// streamer resets the held controller and the job ends Stopped). One GrblStreamer serves
+// a connection: a check run switches it to collect-every-error parameters with
+// GrblStreamer::setParams and back. An M0 in the program (a manual tool change) or the
+// machine's own hold button holds the controller mid-job: controllerHeld asks the UI, which
+// answers with resume() (cycle start) or stop(). Each job can write a machine::JobLog
+// (JSON Lines, every line sent and acknowledged) and reports an ETA from the program's
+// time estimate (gcode::estimateTime) after the last acknowledged line.
 #pragma once
 
 #include "fresa/machine/grbl_streamer.hpp"
+#include "fresa/machine/preflight.hpp"
 #include "fresa/machine/serial_transport.hpp"
 #include "fresa/machine/sim_server.hpp"
 
@@ -24,9 +32,12 @@
 #include <QString>
 #include <QStringList>
 
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 class QThread;
@@ -73,7 +84,13 @@ struct MachineJobProgress {
     std::size_t acknowledged = 0;     ///< answered by ok or error:N
     std::int64_t lastAcknowledgedSourceLine = 0; ///< 1-based line in the file, 0 = none yet
     double elapsedSeconds = 0.0;
-    double etaSeconds = -1.0;         ///< remaining time from the rate so far; < 0 = not known yet
+    /// Remaining time, s. With MachineJob::secondsAfterLine: the larger of the estimate for
+    /// the lines after the last acknowledged one and the job's estimate minus the time it
+    /// has been moving (the controller acknowledges lines as they enter its planner, before
+    /// they are cut); motion at the profile's limits and 100 % overrides, holds not
+    /// counted; 0 once Finished. Without: from the line rate so far. < 0 = not known yet.
+    double etaSeconds = -1.0;
+    bool etaEstimated = false;        ///< etaSeconds comes from the time estimate
     std::size_t bufferedBytes = 0;    ///< unacknowledged bytes in the controller's RX buffer
     int rxBufferSize = 0;             ///< bytes
     bool checking = false;
@@ -86,6 +103,24 @@ struct MachineJobError {
     std::string text;            ///< the cleaned line
     std::string message;         ///< machine::describeError(code, firmware)
 };
+
+/// One program to stream (MachineWorker::startJob).
+struct MachineJob {
+    QString name;                          ///< shown and used in messages ("setup-1.nc")
+    std::vector<machine::StreamLine> lines; ///< machine::prepareProgram or machine::planResume output
+    /// Optional: [source line L] = estimated seconds of the program after line L (index 0 =
+    /// the whole program), for the ETA. Lines past the end count as 0 s.
+    std::vector<double> secondsAfterLine;
+    /// Optional: a machine::JobLog is appended here ("" = none). A log that cannot be opened
+    /// or written is reported on the console and dropped; the job goes on.
+    std::string logPath;
+    bool checkFirst = false; ///< a $C run of the whole job first; the real run only when no line was rejected
+    bool checkOnly = false;  ///< the $C run alone
+};
+
+/// True when the cleaned line `text` (machine::cleanGcodeLine) holds M0 or M1 (M00, M01):
+/// a program pause that GRBL executes as a hold until cycle start.
+bool isProgramPause(std::string_view text);
 
 /// Real-time override kinds.
 enum class Override { Feed, Rapid, Spindle };
@@ -118,13 +153,18 @@ public:
     void connectTo(const MachineLink& link);
     /// Closes the link (and stops the built-in simulator). Emits disconnected (byUser).
     void disconnectLink();
-    /// Streams `lines` (machine::prepareProgram output). `checkFirst`: a $C run of the whole
-    /// job first; the real run starts only when no line was rejected (checkFinished
-    /// reports the errors either way). `checkOnly`: the $C run alone.
+    /// Streams `job`. `checkFirst`: a $C run of the whole job first; the real run starts only
+    /// when no line was rejected (checkFinished reports the errors either way). `checkOnly`:
+    /// the $C run alone.
+    void startJob(MachineJob job);
+    /// The same with only lines and flags (no ETA estimate, no job log).
     void startJob(const QString& name, std::vector<machine::StreamLine> lines, bool checkFirst = false,
                   bool checkOnly = false);
     void pause();
+    /// Cycle start: after pause(), or after controllerHeld (an M0 pause, the machine's hold).
     void resume();
+    /// Ends the job (feed hold, soft reset once held); also after an error prompt or a
+    /// controller hold. The job ends Stopped.
     void stop();
     /// After errorPrompt: go on with the next line (cycle start after the hold).
     void continueAfterError();
@@ -148,10 +188,16 @@ public:
     void setConsoleShowsStatus(bool show);
 
     bool isConnected() const { return connected_; }
+    /// GrblStreamers made so far (one per successful or attempted connection), for
+    /// diagnostics and tests: check runs reuse the connection's streamer.
+    int streamersCreated() const;
 
 Q_SIGNALS:
     /// `description`: the link; `controller`: firmware, version, RX buffer, axes.
     void connected(const QString& description, const QString& controller);
+    /// Right after connected: what the controller told for machine::preflight (axes from
+    /// $I, soft limits and max travel from $$; the work offset comes with the status reports).
+    void controllerFacts(const fresa::machine::ControllerFacts& facts);
     void connectFailed(const QString& message);
     /// The link is gone. `byUser` false: it failed (`message` names the fault and the last
     /// acknowledged line, `lastAcknowledgedSourceLine`, 0 = none, of job `jobName`).
@@ -162,6 +208,10 @@ Q_SIGNALS:
     void jobProgress(const fresa::app::MachineJobProgress& progress);
     /// An error:N stopped the job (feed hold sent): answer with continueAfterError() or stop().
     void errorPrompt(const fresa::app::MachineJobError& error);
+    /// The controller holds mid-job without pause(): `sourceLine` is the M0/M1 line it
+    /// reached (0 = no program pause was sent: the machine's hold button or door). Once per
+    /// hold; answer with resume() or stop().
+    void controllerHeld(qint64 sourceLine);
     /// The controller raised ALARM:code (code 0: it reports Alarm state without a code);
     /// `text` is machine::describeAlarm: what happened and what to do.
     void alarmRaised(int code, const QString& text);
@@ -182,6 +232,7 @@ private:
     friend class MachineEngine;
     template <typename F> void post(F&& f);
 
+    std::shared_ptr<std::atomic<int>> streamers_;
     QThread* thread_;
     MachineEngine* engine_;
     bool connected_ = false;

@@ -125,6 +125,11 @@ MainWindow::MainWindow(bool interactive, QWidget* parent)
     connect(&jobWorker_, &JobWorker::failed, this, &MainWindow::onJobFailed);
     connect(&jobWorker_, &JobWorker::cancelled, this, &MainWindow::onJobCancelled);
     connect(planPanel_, &PlanPanel::colouringChanged, view_, &ModelView::setSaliencyColouring);
+    // The live tool position of the Machine workspace, drawn in the 3D view.
+    connect(machinePanel_, &MachinePanel::toolPosition, view_, &ModelView::setToolMarker);
+    connect(machinePanel_, &MachinePanel::linkChanged, view_, [this](bool connected) {
+        if (!connected) view_->hideToolMarker();
+    });
     connect(&planWorker_, &PlanWorker::finished, this, &MainWindow::onPlanFinished);
     connect(&planWorker_, &PlanWorker::failed, this, &MainWindow::onPlanFailed);
     connect(&planWorker_, &PlanWorker::cancelled, this, &MainWindow::onPlanCancelled);

@@ -2,21 +2,31 @@
 // The Machine workspace: MachineWorker streaming to an in-process simulated controller
 // (machine::SimServer over TCP loopback, run faster than real time), and the MachinePanel
 // driven through its buttons: every job line acknowledged and received in order, pause and
-// resume, an injected error:N reaching the panel as a prompt, a check-first run, the DRO
-// after a jog of A and a zero of A, and a pulled cable offering Reconnect.
+// resume, an injected error:N reaching the panel as a prompt, a check-first run on the one
+// streamer, an M0 tool-change pause, the preflight refusing a program wider than the
+// machine, resume from a line, a two-program job with the prompt between programs and its
+// job logs, the ETA from the time estimate, the DRO after a jog of A and a zero of A, and a
+// pulled cable offering Reconnect and pre-filling the resume line.
 #include "gui/machine_panel.hpp"
 #include "gui/machine_worker.hpp"
 
 #include "fresa/core/error.hpp"
 #include "fresa/machine/grbl_codes.hpp"
+#include "fresa/machine/job_log.hpp"
+#include "fresa/machine/resume.hpp"
 #include "fresa/machine/sim_server.hpp"
 
 #include "qt_test_app.hpp"
+#include "test_support.hpp"
 
 #include <QComboBox>
 #include <QCoreApplication>
 #include <QElapsedTimer>
+#include <QLabel>
+#include <QDir>
+#include <QFile>
 #include <QPushButton>
+#include <QTemporaryDir>
 #include <QThread>
 #include <QToolButton>
 
@@ -90,6 +100,25 @@ std::vector<std::string> texts(const std::vector<m::StreamLine>& lines)
     std::vector<std::string> out;
     for (const auto& l : lines) out.push_back(l.text);
     return out;
+}
+
+/// The repository's machine profiles (the test binary is not where resourcesDir() looks).
+QString machinesDir() { return QString::fromStdString((test::sourceDir() / "resources" / "machines").string()); }
+
+/// A panel connected to `server`, with the repository's profiles (generic-grblhal-4axis).
+void connectPanel(MachinePanel& panel, const m::SimServer& server)
+{
+    panel.setProfilesDir(machinesDir());
+    ASSERT_EQ(panel.machineProfileName(), QStringLiteral("generic-grblhal-4axis"));
+    panel.connectTo(tcpLink(server));
+    ASSERT_TRUE(waitFor([&] { return panel.isConnected() && panel.snapshot().status.wpos.has_value(); }));
+}
+
+void writeFile(const QString& path, const char* text)
+{
+    QFile f(path);
+    ASSERT_TRUE(f.open(QIODevice::WriteOnly | QIODevice::Truncate));
+    f.write(text);
 }
 
 TEST(MachineWorker, OverrideCommandsAreTheResetThenTensThenOnes)
@@ -231,8 +260,9 @@ TEST(MachinePanel, AnInjectedErrorReachesThePanelAsAPromptAndContinueFinishesThe
 {
     test::qtTestApp();
     m::SimServerOptions o = simOptions(200);
-    // Received line 1 is the connection's $I; line 1 + 4 is the job's 4th line (source line 5).
-    o.controller.errorOnLine = 1 + 4;
+    // Received lines 1 and 2 are the connection's $I and $$; line 2 + 4 is the job's 4th
+    // line (source line 5).
+    o.controller.errorOnLine = 2 + 4;
     o.controller.errorCode = 20;
     m::SimServer server(o);
     MachinePanel panel(/*interactive=*/false);
@@ -270,7 +300,7 @@ TEST(MachinePanel, StopAfterAnErrorPromptEndsTheJob)
 {
     test::qtTestApp();
     m::SimServerOptions o = simOptions(200);
-    o.controller.errorOnLine = 1 + 2;
+    o.controller.errorOnLine = 2 + 2;
     m::SimServer server(o);
     MachinePanel panel(/*interactive=*/false);
     panel.connectTo(tcpLink(server));
@@ -282,8 +312,12 @@ TEST(MachinePanel, StopAfterAnErrorPromptEndsTheJob)
     ASSERT_TRUE(waitFor([&] { return !panel.pendingErrorPrompt().isEmpty(); }));
     panel.answerErrorPrompt(/*continueJob=*/false);
     ASSERT_TRUE(waitFor([&] { return ended.has_value(); }));
-    EXPECT_EQ(*ended, m::StreamState::Error);
+    EXPECT_EQ(*ended, m::StreamState::Stopped); // the streamer's stop() after error:N
     EXPECT_FALSE(panel.jobActive());
+    // "From line" is pre-filled with the line after the last acknowledged one.
+    EXPECT_GE(panel.progress().lastAcknowledgedSourceLine, 3);
+    EXPECT_EQ(panel.resumeLine(), panel.progress().lastAcknowledgedSourceLine + 1);
+    EXPECT_EQ(panel.resumeProgram(), 0);
     // The lines already in the controller's buffer were answered; the rest were never sent.
     EXPECT_EQ(panel.progress().sent, panel.progress().acknowledged);
     EXPECT_EQ(jobLinesReceived(server).size(), panel.progress().sent);
@@ -325,11 +359,13 @@ TEST(MachinePanel, CheckFirstRunsTheJobThroughCheckModeThenStreamsIt)
     ASSERT_TRUE(panel.setProgram(QStringLiteral("test.nc"), QString::fromLatin1(kProgram)).isEmpty());
     std::optional<QStringList> checkErrors;
     std::optional<m::StreamState> ended;
+    bool completed = false;
     QObject::connect(&panel, &MachinePanel::checkEnded, [&](const QStringList& e) { checkErrors = e; });
     QObject::connect(&panel, &MachinePanel::jobEnded, [&](m::StreamState s, const QString&) { ended = s; });
+    QObject::connect(&panel, &MachinePanel::jobCompleted, [&] { completed = true; });
     panel.setCheckFirst(true);
     panel.startJob();
-    ASSERT_TRUE(waitFor([&] { return ended.has_value(); }));
+    ASSERT_TRUE(waitFor([&] { return completed; }));
     ASSERT_TRUE(checkErrors.has_value());
     EXPECT_TRUE(checkErrors->isEmpty());
     EXPECT_EQ(*ended, m::StreamState::Finished);
@@ -341,6 +377,214 @@ TEST(MachinePanel, CheckFirstRunsTheJobThroughCheckModeThenStreamsIt)
     const std::vector<std::string> all = server.receivedLines();
     EXPECT_EQ(std::count(all.begin(), all.end(), std::string("$C")), 2);
     server.inspect([](const m::SimGrbl& sim) { EXPECT_EQ(sim.state(), m::MachineState::Idle); }); // not in check mode
+    // Check and cut ran on the connection's one streamer (setParams in between).
+    EXPECT_EQ(panel.worker().streamersCreated(), 1);
+}
+
+TEST(MachineWorker, IsProgramPauseFindsM0AndM1Only)
+{
+    EXPECT_TRUE(isProgramPause("M0"));
+    EXPECT_TRUE(isProgramPause("M00"));
+    EXPECT_TRUE(isProgramPause("G0Z5M0"));
+    EXPECT_TRUE(isProgramPause("M1"));
+    EXPECT_FALSE(isProgramPause("M3S1000"));
+    EXPECT_FALSE(isProgramPause("M30"));
+    EXPECT_FALSE(isProgramPause("M10"));
+    EXPECT_FALSE(isProgramPause("G1X10"));
+    EXPECT_FALSE(isProgramPause("M0.5"));
+}
+
+/// A tool change in the middle: the (MSG, ...) comment says what to do at the M0 (line 6).
+const char* const kToolChange = "(fresa test: tool change)\n"
+                                "G21 G90 G94\n"
+                                "G0 X0 Y0 Z5 A0\n"
+                                "G1 X10 F600\n"
+                                "(MSG, Change to T2: 3 mm ball nose)\n"
+                                "M0\n"
+                                "G1 X20 A90\n"
+                                "G0 Z5\n";
+
+TEST(MachinePanel, AnM0PausePromptsForTheToolChangeAndContinueFinishesWithEveryLineOnce)
+{
+    test::qtTestApp();
+    m::SimServer server(simOptions(50));
+    MachinePanel panel(/*interactive=*/false);
+    connectPanel(panel, server);
+    ASSERT_TRUE(panel.setProgram(QStringLiteral("tool.nc"), QString::fromLatin1(kToolChange)).isEmpty());
+    QString prompt;
+    bool completed = false;
+    QObject::connect(&panel, &MachinePanel::pausePrompted, [&](const QString& t) { prompt = t; });
+    QObject::connect(&panel, &MachinePanel::jobCompleted, [&] { completed = true; });
+    panel.startJob();
+    ASSERT_TRUE(waitFor([&] { return !prompt.isEmpty() || completed; }));
+    ASSERT_FALSE(completed) << "the job did not stop at the M0";
+    EXPECT_EQ(prompt, panel.pendingPausePrompt());
+    EXPECT_TRUE(prompt.contains(QStringLiteral("line 6"))) << prompt.toStdString();
+    EXPECT_TRUE(prompt.contains(QStringLiteral("Change to T2: 3 mm ball nose"))) << prompt.toStdString();
+    EXPECT_TRUE(prompt.contains(QStringLiteral("Change the tool, then Continue"))) << prompt.toStdString();
+    server.inspect([](const m::SimGrbl& sim) { EXPECT_EQ(sim.state(), m::MachineState::Hold); });
+    EXPECT_TRUE(panel.jobActive());
+    // The hold lasts: nothing finishes while the operator changes the tool.
+    waitFor([] { return false; }, 300);
+    EXPECT_FALSE(completed);
+
+    panel.answerPausePrompt(/*continueJob=*/true);
+    EXPECT_TRUE(panel.pendingPausePrompt().isEmpty());
+    ASSERT_TRUE(waitFor([&] { return completed; }));
+    EXPECT_EQ(panel.progress().acknowledged, 6u);
+    EXPECT_EQ(jobLinesReceived(server), texts(m::prepareProgram(kToolChange)));
+    server.inspect([](const m::SimGrbl& sim) { EXPECT_NEAR(sim.position()[0], 20.0, 1e-9); });
+}
+
+TEST(MachinePanel, PreflightRefusesAProgramWiderThanTheMachinesXTravelAndSendsNothing)
+{
+    test::qtTestApp();
+    m::SimServer server(simOptions(200));
+    MachinePanel panel(/*interactive=*/false);
+    connectPanel(panel, server);
+    // generic-grblhal-4axis: 600 mm of X travel; this program spans 700 mm.
+    ASSERT_TRUE(panel.setProgram(QStringLiteral("wide.nc"),
+                                 QStringLiteral("G21 G90\nG0 X-350 Y0 Z5\nG1 X350 F1000\nG0 Z10\n"))
+                    .isEmpty());
+    QString refused;
+    bool started = false;
+    QObject::connect(&panel, &MachinePanel::preflightRefused, [&](const QString& t) { refused = t; });
+    QObject::connect(&panel.worker(), &MachineWorker::jobStarted, [&] { started = true; });
+    const std::size_t before = server.receivedLines().size();
+    panel.startJob();
+    ASSERT_FALSE(refused.isEmpty());
+    EXPECT_TRUE(refused.contains(QStringLiteral("generic-grblhal-4axis"))) << refused.toStdString();
+    EXPECT_TRUE(refused.contains(QStringLiteral("wide.nc"))) << refused.toStdString();
+    EXPECT_TRUE(refused.contains(QStringLiteral("X"))) << refused.toStdString();
+    waitFor([] { return false; }, 200);
+    EXPECT_FALSE(started);
+    EXPECT_FALSE(panel.jobActive());
+    EXPECT_EQ(server.receivedLines().size(), before); // not a line sent
+    // The same program narrowed to 500 mm fits and streams.
+    ASSERT_TRUE(panel.setProgram(QStringLiteral("narrow.nc"),
+                                 QStringLiteral("G21 G90\nG0 X-250 Y0 Z5\nG1 X250 F30000\nG0 Z10\n"))
+                    .isEmpty());
+    refused.clear();
+    panel.startJob();
+    EXPECT_TRUE(refused.isEmpty()) << refused.toStdString();
+    ASSERT_TRUE(waitFor([&] { return started; }));
+}
+
+TEST(MachinePanel, ResumeFromLineSendsThePreambleThenTheLinesFromThere)
+{
+    test::qtTestApp();
+    m::SimServer server(simOptions(200));
+    MachinePanel panel(/*interactive=*/false);
+    connectPanel(panel, server);
+    ASSERT_TRUE(panel.setProgram(QStringLiteral("test.nc"), QString::fromLatin1(kProgram)).isEmpty());
+    QStringList notes;
+    bool completed = false;
+    QObject::connect(&panel, &MachinePanel::resumePlanned, [&](const QStringList& n) { notes = n; });
+    QObject::connect(&panel, &MachinePanel::jobCompleted, [&] { completed = true; });
+    panel.setResumeLine(6);
+    panel.startJob();
+    ASSERT_TRUE(waitFor([&] { return completed; }));
+    EXPECT_FALSE(notes.isEmpty());
+    const m::ResumePlan plan = m::planResume(kProgram, "test.nc", 6);
+    ASSERT_GT(plan.preambleLines, 0u);
+    const std::vector<std::string> got = jobLinesReceived(server);
+    EXPECT_EQ(got, texts(plan.lines));
+    // The tail is the program's own lines 6.. exactly.
+    std::vector<std::string> tail;
+    for (const auto& l : m::prepareProgram(kProgram))
+        if (l.sourceLine >= 6) tail.push_back(l.text);
+    ASSERT_GE(got.size(), tail.size());
+    EXPECT_EQ(std::vector<std::string>(got.end() - static_cast<std::ptrdiff_t>(tail.size()), got.end()), tail);
+    EXPECT_EQ(got.size(), plan.preambleLines + tail.size());
+    // Done: "From line" goes back to the start.
+    EXPECT_EQ(panel.resumeLine(), 0);
+}
+
+TEST(MachinePanel, ATwoProgramJobPromptsBetweenProgramsAndBothArriveInOrderWithTheirLogs)
+{
+    test::qtTestApp();
+    QTemporaryDir dir;
+    ASSERT_TRUE(dir.isValid());
+    const char* first = "(setup 1 of 2: side A)\n(Mount the stock with A = 0; zero X at the left end)\n"
+                        "G21 G90\nG0 X0 Y0 Z5\nG1 X10 F3000\nG0 Z5\n";
+    const char* second = "(setup 2 of 2: side B)\n(Turn the part over and zero Z on the top)\n"
+                         "G21 G90\nG0 X0 Y0 Z5\nG1 Y10 F3000\nG1 X5\nG0 Z5\n";
+    writeFile(dir.filePath(QStringLiteral("01-side-a.nc")), first);
+    writeFile(dir.filePath(QStringLiteral("02-side-b.nc")), second);
+    m::SimServer server(simOptions(200));
+    MachinePanel panel(/*interactive=*/false);
+    connectPanel(panel, server);
+    panel.setJobFolder(dir.path());
+    ASSERT_EQ(panel.programCount(), 2);
+    QString next;
+    bool completed = false;
+    int ends = 0;
+    QObject::connect(&panel, &MachinePanel::nextProgramPrompted, [&](const QString& t) { next = t; });
+    QObject::connect(&panel, &MachinePanel::jobCompleted, [&] { completed = true; });
+    QObject::connect(&panel, &MachinePanel::jobEnded, [&](m::StreamState, const QString&) { ++ends; });
+    panel.startJob();
+    ASSERT_TRUE(waitFor([&] { return !next.isEmpty(); }));
+    EXPECT_EQ(next, panel.pendingNextProgramPrompt());
+    EXPECT_TRUE(next.contains(QStringLiteral("02-side-b.nc"))) << next.toStdString();
+    EXPECT_TRUE(next.contains(QStringLiteral("Turn the part over and zero Z on the top"))) << next.toStdString();
+    EXPECT_EQ(ends, 1);
+    // Only the first program arrived; the second waits for the operator.
+    EXPECT_EQ(jobLinesReceived(server), texts(m::prepareProgram(first)));
+    EXPECT_TRUE(panel.jobActive());
+    EXPECT_FALSE(completed);
+    // Meanwhile the operator may jog (the jog pad is enabled between programs).
+    auto* xPlus = panel.findChild<QToolButton*>(QStringLiteral("jogXplus"));
+    ASSERT_NE(xPlus, nullptr);
+    EXPECT_TRUE(xPlus->isEnabled());
+
+    panel.answerNextProgramPrompt(true);
+    ASSERT_TRUE(waitFor([&] { return completed; }));
+    std::vector<std::string> both = texts(m::prepareProgram(first));
+    const std::vector<std::string> b = texts(m::prepareProgram(second));
+    both.insert(both.end(), b.begin(), b.end());
+    EXPECT_EQ(jobLinesReceived(server), both);
+    // One job log per program, next to it, naming the last acknowledged line.
+    const m::JobLogSummary logA = m::readJobLog(dir.filePath(QStringLiteral("01-side-a.joblog")).toStdString());
+    const m::JobLogSummary logB = m::readJobLog(dir.filePath(QStringLiteral("02-side-b.joblog")).toStdString());
+    EXPECT_EQ(logA.lastAcknowledgedSourceLine, 6);
+    EXPECT_EQ(logA.acknowledged, 4u);
+    EXPECT_EQ(logB.lastAcknowledgedSourceLine, 7);
+    EXPECT_EQ(logB.acknowledged, 5u);
+    EXPECT_EQ(logA.endState.value_or(""), "Finished");
+    EXPECT_EQ(logB.endState.value_or(""), "Finished");
+}
+
+TEST(MachinePanel, TheEtaComesFromTheTimeEstimateAndDecreasesToZero)
+{
+    test::qtTestApp();
+    m::SimServer server(simOptions(20));
+    MachinePanel panel(/*interactive=*/false);
+    connectPanel(panel, server);
+    // Six 100 mm moves at 3000 mm/min: 2 s each at the feed, about 12 s in all.
+    ASSERT_TRUE(panel.setProgram(QStringLiteral("eta.nc"),
+                                 QStringLiteral("G21 G90\nG0 X0 Y0 Z5\nG1 X100 F3000\nG1 Y100\nG1 X0\nG1 Y0\n"
+                                                "G1 X100\nG1 Y100\nG0 Z5\n"))
+                    .isEmpty());
+    const double total = panel.estimatedSeconds();
+    EXPECT_GT(total, 12.0);
+    EXPECT_LT(total, 14.0);
+    std::vector<double> etas;
+    bool completed = false;
+    QObject::connect(&panel.worker(), &MachineWorker::jobProgress, [&](const MachineJobProgress& p) {
+        if (p.etaEstimated) etas.push_back(p.etaSeconds);
+    });
+    QObject::connect(&panel, &MachinePanel::jobCompleted, [&] { completed = true; });
+    panel.startJob();
+    ASSERT_TRUE(waitFor([&] { return completed; }));
+    ASSERT_GE(etas.size(), 2u);
+    EXPECT_LE(etas.front(), total + 1e-9);
+    for (std::size_t i = 1; i < etas.size(); ++i) EXPECT_LE(etas[i], etas[i - 1] + 1e-9) << i;
+    EXPECT_LT(etas.back(), etas.front());
+    EXPECT_DOUBLE_EQ(etas.back(), 0.0);
+    // It went down while the machine moved, not only at the end.
+    EXPECT_TRUE(std::any_of(etas.begin(), etas.end(), [&](double e) { return e > 0.0 && e < etas.front() - 0.05; }));
+    const QString shown = panel.findChild<QLabel*>(QStringLiteral("eta"))->text();
+    EXPECT_TRUE(shown.startsWith(QStringLiteral("ETA 0 s"))) << shown.toStdString();
 }
 
 TEST(MachinePanel, TheDroShowsTheSimulatorsAPositionAfterAJogAndZeroMovesTheWorkOrigin)
@@ -398,6 +642,7 @@ TEST(MachinePanel, APulledCableShowsTheLastAcknowledgedLineAndOffersReconnect)
     ASSERT_TRUE(waitFor([&] { return !panel.isConnected() && lastAck >= 0; }));
     EXPECT_EQ(lastAck, panel.progress().lastAcknowledgedSourceLine);
     EXPECT_GE(lastAck, 2);
+    EXPECT_EQ(panel.resumeLine(), lastAck + 1); // pre-filled for the resume
     EXPECT_TRUE(panel.reconnectOffered());
     EXPECT_FALSE(panel.jobActive());
     EXPECT_EQ(panel.stateText(), QStringLiteral("Not connected"));
