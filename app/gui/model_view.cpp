@@ -30,6 +30,7 @@
 #include <vtkRenderer.h>
 #include <vtkCellArray.h>
 #include <vtkCellData.h>
+#include <vtkConeSource.h>
 #include <vtkCylinderSource.h>
 #include <vtkMatrix4x4.h>
 #include <vtkPoints.h>
@@ -47,6 +48,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <numbers>
 #include <string>
 #include <tuple>
 
@@ -133,6 +135,11 @@ struct ModelView::Impl {
     vtkNew<vtkActor> rapidActor;    ///< rapids, dashed
     vtkNew<vtkPolyDataMapper> jobStockMapper;
     vtkNew<vtkActor> jobStockActor;
+    // The live tool marker (Machine workspace): a cone with its tip at the tool position.
+    vtkNew<vtkConeSource> toolCone;
+    vtkNew<vtkActor> toolActor;
+    bool toolShown = false;
+    double toolA = 0.0; ///< the machine's A, degrees
     std::vector<vtkSmartPointer<vtkTextActor>> jobLegend;
     vtkNew<vtkTextActor> jobTitle;
     double jobBounds[6] = {-1, 1, -1, 1, -1, 1};
@@ -153,6 +160,10 @@ struct ModelView::Impl {
     void setupScene();
     void setupPlanScene();
     void setupJobScene();
+    void setupToolMarker();
+    /// Turns the toolpath scene's model and stock about work X by A minus the setup's own
+    /// A index (side and rotary setups), as the rotary module turns the part.
+    void applyToolRotation();
     void buildSetup(int index);
     bool showingJob() const { return scene == Scene::Toolpaths && job != nullptr; }
     bool showingPlan() const { return !showingJob() && (scene == Scene::Plan || scene == Scene::Toolpaths) && hasPlan; }
@@ -347,6 +358,40 @@ void ModelView::Impl::setupPlanScene()
     renderer->AddActor(stockWireActor);
 }
 
+void ModelView::Impl::setupToolMarker()
+{
+    // 24 mm tall, 5 mm radius, the tip at the origin pointing down (-Z, the tool axis).
+    toolCone->SetHeight(24.0);
+    toolCone->SetRadius(5.0);
+    toolCone->SetResolution(24);
+    toolCone->SetDirection(0.0, 0.0, -1.0);
+    toolCone->SetCenter(0.0, 0.0, 12.0);
+    vtkNew<vtkPolyDataMapper> mapper;
+    mapper->SetInputConnection(toolCone->GetOutputPort());
+    toolActor->SetMapper(mapper);
+    toolActor->GetProperty()->SetColor(0.95, 0.10, 0.55); // magenta: no operation colour is close
+    toolActor->GetProperty()->SetAmbient(0.35);
+    toolActor->GetProperty()->SetDiffuse(0.7);
+    toolActor->PickableOff();
+    toolActor->VisibilityOff();
+    renderer->AddActor(toolActor);
+}
+
+void ModelView::Impl::applyToolRotation()
+{
+    double turn = 0.0;
+    if (toolShown && job != nullptr && setup >= 0 && static_cast<std::size_t>(setup) < job->setups.size()) {
+        const cam::Setup& s = job->setups[static_cast<std::size_t>(setup)];
+        // A side setup's work frame is the stock turned by rotX(aDeg) (cam/src/job.cpp): at
+        // machine A = a, a stock point sits at rotX(a) p = rotX(a - aDeg) (drawn point).
+        if (s.kind == cam::Setup::Kind::Side) turn = toolA - s.aDeg;
+    }
+    // vtkProp3D applies its orientation after the user transform, about the work origin
+    // (on the rotary axis for side setups).
+    jobModelActor->SetOrientation(turn, 0.0, 0.0);
+    jobStockActor->SetOrientation(turn, 0.0, 0.0);
+}
+
 void ModelView::Impl::setupJobScene()
 {
     jobModelColours->SetName("Colors");
@@ -399,6 +444,7 @@ void ModelView::Impl::setupJobScene()
     jobTitle->GetTextProperty()->BoldOn();
     jobTitle->VisibilityOff();
     renderer->AddViewProp(jobTitle);
+    setupToolMarker();
 }
 
 namespace {
@@ -528,12 +574,19 @@ void ModelView::Impl::buildSetup(int index)
                       " moves)",
                   cut);
         const auto& moves = op.path.moves;
+        // Moves that turn A (rotary finishing) are drawn where they touch the part: the
+        // part stands at the setup's A, the tool point at A = a is at Rx(aDeg - a) there.
+        const auto shown = [&](const cam::ToolpathMove& m) -> core::Vec3 {
+            if (!std::isfinite(m.a)) return m.to;
+            const double t = (s.aDeg - m.a) * std::numbers::pi / 180.0, c = std::cos(t), sn = std::sin(t);
+            return {m.to.x(), c * m.to.y() - sn * m.to.z(), sn * m.to.y() + c * m.to.z()};
+        };
         bool previousWas[4] = {false, false, false, false};
         for (std::size_t i = 0; i < moves.size(); ++i) {
-            grow(moves[i].to);
+            grow(shown(moves[i]));
             if (i == 0) continue;  // the first move's start is wherever the tool was
-            const core::Vec3& a = moves[i - 1].to;
-            const core::Vec3& b = moves[i].to;
+            const core::Vec3 a = shown(moves[i - 1]);
+            const core::Vec3 b = shown(moves[i]);
             const cam::MoveKind kind = moves[i].kind;
             const auto kindIndex = static_cast<std::size_t>(kind);
             const bool continues = i >= 2 && previousWas[kindIndex];
@@ -671,6 +724,7 @@ void ModelView::Impl::updateVisibility()
         a->SetVisibility(jobShown);
     for (auto& t : jobLegend) t->SetVisibility(jobShown);
     jobTitle->SetVisibility(jobShown);
+    toolActor->SetVisibility(toolShown && jobShown); // work coordinates: the toolpath scene's frame
     heatBar->SetVisibility(plan && saliencyColouring);
     sizeHint->SetText(vtkCornerAnnotation::LowerRight,
                       (jobShown ? jobSizeText : plan ? planSizeText : modelSizeText).c_str());
@@ -844,10 +898,31 @@ void ModelView::setJob(std::shared_ptr<const cam::Job> job, const cam::JobPlan& 
     if (d_->showingJob()) setDirection(d_->direction);
 }
 
+void ModelView::setToolMarker(double x, double y, double z, double a)
+{
+    d_->toolShown = true;
+    d_->toolA = a;
+    d_->toolActor->SetPosition(x, y, z);
+    d_->toolActor->SetVisibility(d_->showingJob());
+    d_->applyToolRotation();
+    if (d_->showingJob()) d_->render();
+}
+
+void ModelView::hideToolMarker()
+{
+    d_->toolShown = false;
+    d_->toolActor->SetVisibility(false);
+    d_->applyToolRotation();
+    if (d_->showingJob()) d_->render();
+}
+
+bool ModelView::toolMarkerVisible() const { return d_->toolShown; }
+
 void ModelView::showSetup(int index)
 {
     if (!d_->job || index < 0 || index >= static_cast<int>(d_->job->setups.size())) return;
     d_->buildSetup(index);
+    d_->applyToolRotation();
     d_->updateVisibility();
     // Setups differ in frame (an end setup stands the stock up): fit each.
     if (d_->showingJob()) fit();

@@ -79,6 +79,17 @@ public:
     void setDirection(Direction direction);
     void setUpAxis(UpAxis up);
 
+    /// The live tool marker of the Machine workspace: a magenta cone whose tip is at (x, y,
+    /// z), mm in work coordinates (the program's own numbers, the frame the toolpath scene
+    /// draws a setup in), its axis along +Z. `a` (degrees) is the machine's A: in the
+    /// toolpath scene the model and stock of a side setup are turned about work X by A minus
+    /// the setup's A index, as the rotary module turns the part. Drawn in the toolpath scene
+    /// only (the other scenes use the model's or the machine's frame, not the work frame).
+    void setToolMarker(double x, double y, double z, double a);
+    /// Hides the marker (e.g. when the controller is disconnected) and undoes the turn.
+    void hideToolMarker();
+    bool toolMarkerVisible() const;
+
     /// Renders now and returns the view's pixels (for screenshots).
     QImage grabView();
 
