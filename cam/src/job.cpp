@@ -37,6 +37,9 @@ const core::ParamTable<JobParams>& jobParamTable()
         {"rest-resolution", &JobParams::restResolution, "mm", 0.05, 2.0,
          "cell of the tri-dexel simulation that makes each roughing rest-aware"},
         {"overlap", &JobParams::overlap, "mm", 0.0, 10.0, "how far a chart's finishing reaches beyond the chart"},
+        {"rotary-finishing", &JobParams::rotaryFinishing,
+         "finish the side zone with one continuous rotary spiral (A turning while X steps, G93 feeds) instead of a "
+         "raster per side setup"},
         {"plunge-ratio", &JobParams::plungeRatio, "", 0.05, 1.0, "ramp and plunge feed as a fraction of the cutting feed"},
         {"library-cutting", &JobParams::libraryCutting,
          "use the tool library's stepdown and stepover for the material (off: the roughing flags)"},
@@ -50,6 +53,7 @@ std::vector<core::ParamInfo> jobParameterInfos()
     std::vector<core::ParamInfo> out = jobParamTable().infos();
     for (auto& i : roughingParamTable().infos()) out.push_back(i);
     for (auto& i : finishingParamTable().infos()) out.push_back(i);
+    for (auto& i : rotaryParamTable().infos()) out.push_back(i);
     return out;
 }
 
@@ -68,6 +72,10 @@ bool setJobParameter(JobParams& params, const std::string& name, const std::stri
         finishingParamTable().set(params.finishing, name, value);
         return true;
     }
+    if (rotaryParamTable().contains(name)) {
+        rotaryParamTable().set(params.rotary, name, value);
+        return true;
+    }
     return false;
 }
 
@@ -77,6 +85,7 @@ std::map<std::string, std::string> jobParameterValues(const JobParams& params)
     for (const auto& e : jobParamTable().entries()) out[e.info.name] = jobParamTable().get(params, e);
     for (const auto& e : roughingParamTable().entries()) out[e.info.name] = roughingParamTable().get(params.roughing, e);
     for (const auto& e : finishingParamTable().entries()) out[e.info.name] = finishingParamTable().get(params.finishing, e);
+    for (const auto& e : rotaryParamTable().entries()) out[e.info.name] = rotaryParamTable().get(params.rotary, e);
     return out;
 }
 
@@ -84,6 +93,11 @@ gcode::PostOptions postOptionsFor(const machine::MachineProfile& machine, gcode:
 {
     gcode::PostOptions o;
     o.toolChangeSupported = machine.controllerToolChange;
+    // Moves that turn A while cutting (rotary finishing) get their duration as G93 inverse
+    // time: GRBL 1.1, grblHAL and LinuxCNC document G93, and so does UCCNC (Mach3-like);
+    // a feed per minute would mean something different to each controller for a move
+    // that mixes mm and degrees. Programs without such moves are unchanged.
+    o.inverseTime = true;
     return o;
 }
 
@@ -425,8 +439,19 @@ void emitPath(gcode::ProgramBuilder& b, const Toolpath& path, double feed, doubl
         return top.z[static_cast<std::size_t>(j) * top.nx + i];
     };
     Vec3 cur = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
+    double curA = std::numeric_limits<double>::quiet_NaN();
     for (const ToolpathMove& m : path.moves) {
-        const gcode::AxisTargets t{m.to.x(), m.to.y(), m.to.z(), std::nullopt};
+        const bool turns = std::isfinite(m.a);
+        const gcode::AxisTargets t{m.to.x(), m.to.y(), m.to.z(), turns ? std::optional<double>(m.a) : std::nullopt};
+        if (turns && m.kind == MoveKind::Cut && cur.allFinite() && std::isfinite(curA)) {
+            // A turns while cutting: the move's duration from the tip's path over the part
+            // (the chord in the stock frame, where the part stands still), as G93.
+            const Vec3 p0 = rotX(-curA) * cur, p1 = rotX(-m.a) * m.to;
+            b.feedInverseTime(t, std::max((p1 - p0).norm(), 1e-4) / feed);
+            cur = m.to;
+            curA = m.a;
+            continue;
+        }
         switch (m.kind) {
         case MoveKind::Rapid: {
             if (!cur.allFinite() || top.nx <= 0) {
@@ -458,6 +483,7 @@ void emitPath(gcode::ProgramBuilder& b, const Toolpath& path, double feed, doubl
         case MoveKind::Ramp: b.feed(t, plunge); break;
         }
         cur = m.to;
+        if (turns) curA = m.a;
     }
 }
 
@@ -530,6 +556,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
     jobParamTable().validate(params, "job");
     roughingParamTable().validate(params.roughing, "roughing");
     finishingParamTable().validate(params.finishing, "finishing");
+    rotaryParamTable().validate(params.rotary, "rotary finishing");
     validateStock(plan.stock);
     plan.model.validate("job model");
     if (plan.faceChart.size() != plan.model.faceCount())
@@ -833,7 +860,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
     job.timings.rest += since(tRest);
 
     // Sides, then the first end, the mold for it, the second end (seed A.3.5, Fig. A.22).
-    const int total = static_cast<int>(sides.size()) + (params.endSetups ? 3 : 0);
+    const int total = static_cast<int>(sides.size()) + (params.rotaryFinishing ? 1 : 0) + (params.endSetups ? 3 : 0);
     std::vector<std::string> finishingWarnings;
     std::vector<char> reached(F, 0);  // faces some setup's finishing touches
 
@@ -947,32 +974,132 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         // After the roughing: the walls it leaves are what its holder could meet.
         if (auto w = holderCheck(ro.path, topAfter, rough, "roughing"); !w.empty()) s.warnings.push_back(w);
 
-        // Finishing: one raster per setup over the union of its charts' regions.
-        t0 = Clock::now();
-        FinishingInput fi = finishingInput(sideData[k].dc.get());
-        fi.region = sideMasks[k];
-        fi.stockTop = topAfter;
-        fi.minTip = toolClearanceFloor(topAfter, widerParts(finish, topAfter.cell));
-        fi.floorZ = -ctx.Rs - 1;
-        FinishingResult fr = finishRegion(fi, clearZ, sideCov[k], sub, 0.55);
-        Operation fo = finishingOp("finishing chart" + std::string(sp.charts.size() > 1 ? "s " : " ") + chartList + " (raster " +
-                  fmt(fr.rasterAngleDeg, 0) + " deg, stepover " + fmt(fr.stepover, 3) + " mm)", std::move(fr));
-        fo.stockBefore = topAfter;
-        job.timings.finishing += since(t0);
-        if (auto w = holderCheck(fo.path, topAfter, finish, "finishing"); !w.empty()) s.warnings.push_back(w);
+        // Finishing: one raster per setup over the union of its charts' regions (or the
+        // rotary spiral after the last side setup).
+        std::optional<Operation> finishOp;
+        if (!params.rotaryFinishing) {
+            t0 = Clock::now();
+            FinishingInput fi = finishingInput(sideData[k].dc.get());
+            fi.region = sideMasks[k];
+            fi.stockTop = topAfter;
+            fi.minTip = toolClearanceFloor(topAfter, widerParts(finish, topAfter.cell));
+            fi.floorZ = -ctx.Rs - 1;
+            FinishingResult fr = finishRegion(fi, clearZ, sideCov[k], sub, 0.55);
+            Operation fo = finishingOp("finishing chart" + std::string(sp.charts.size() > 1 ? "s " : " ") + chartList + " (raster " +
+                      fmt(fr.rasterAngleDeg, 0) + " deg, stepover " + fmt(fr.stepover, 3) + " mm)", std::move(fr));
+            fo.stockBefore = topAfter;
+            job.timings.finishing += since(t0);
+            if (auto w = holderCheck(fo.path, topAfter, finish, "finishing"); !w.empty()) s.warnings.push_back(w);
+            finishOp = std::move(fo);
 
-        // Faces of these charts the ball cannot touch from here.
-        for (auto f : sp.faces)
-            if (reachable(k, f)) reached[f] = 1;
-            else s.unreachableArea += ctx.area[f];
+            // Faces of these charts the ball cannot touch from here.
+            for (auto f : sp.faces)
+                if (reachable(k, f)) reached[f] = 1;
+                else s.unreachableArea += ctx.area[f];
+        }
         s.operations.push_back(std::move(ro));
-        s.operations.push_back(std::move(fo));
+        if (finishOp) s.operations.push_back(std::move(*finishOp));
         auto tp = Clock::now();
         buildProgram(s, number);
         job.timings.programs += since(tp);
         job.setups.push_back(std::move(s));
     }
     (void)tRough;
+
+    // Continuous rotary finishing of the side zone (rotary.hpp), on the material the side
+    // roughing left, with the ends still clamped: the keep-out mesh is its target.
+    if (params.rotaryFinishing) {
+        core::SubProgress sub(progress, 0.08 + progressSpan * number, 0.08 + progressSpan * (number + 1));
+        ++number;
+        auto t0 = Clock::now();
+        Setup s;
+        s.kind = Setup::Kind::Side;
+        s.rotary = true;
+        s.aDeg = 0;
+        s.name = "rotary";
+        s.frame.rotation = rotX(0.0);
+        for (const auto& sp : sides) s.charts.insert(s.charts.end(), sp.charts.begin(), sp.charts.end());
+        std::sort(s.charts.begin(), s.charts.end());
+        s.title = "setup " + std::to_string(number) + " of " + std::to_string(total) +
+                  ": side zone, continuous rotary finishing";
+        s.mounting = {"The stock stays clamped as for the side setups (chuck and tail-stock centre).",
+                      "Zero as for the side setups: X on the stock's left face, Y and Z on the rotary axis, A = 0 at the "
+                      "mark; A turns continuously in one direction (" +
+                          std::string("no cable or hose may wrap around the rotary axis") + ")."};
+        sub.report(0.0, "rotary: rest stock");
+        // The rest at its own resolution; the shank and the flute limit widened and lowered by
+        // a cell, as widerParts does for the rasters (what lies between the samples is
+        // cleared too).
+        const double restCell = params.restResolution;
+        const core::Mesh restMesh = rest.mesh(restCell, sub);
+        job.timings.rest += since(t0);
+        RotaryInput in;
+        in.target = &keepSides;
+        in.rest = &restMesh;
+        in.cutter = finishCutter;
+        for (const auto& p : finishAbove) in.above.push_back({p.cutter, p.offset});
+        in.fluteLength = std::max(0.0, finish.fluteLength - restCell);
+        in.shankDiameter = std::max(finish.shankDiameter, finish.diameter) + 2 * restCell;
+        in.holderDiameter = finish.holderDiameter;
+        in.stickout = finish.stickout;
+        in.x0 = xMinModel + Rb + cell;
+        in.x1 = xMaxModel - Rb - cell;
+        in.outerRadius = ctx.Rs;
+        in.clearanceZ = clearZ;
+        in.floor = Rb;
+        RotaryParams rp = params.rotary;
+        core::SubProgress rsub(sub, 0.1, 0.95);
+        const RotaryResult rr = runRotaryFinishing(in, rp, rsub);
+        job.dropSamples += rr.samples;
+        Operation o;
+        o.name = "rotary finishing (spiral, " + std::to_string(rr.turns) + " turns, " + fmt(rr.stepover, 3) +
+                 " mm per turn, " + std::to_string(rr.anglesPerTurn) + " samples per turn)";
+        o.tool = finish;
+        o.rpm = ctx.finishRpm;
+        o.feed = ctx.finishFeed;
+        o.plungeFeed = ctx.finishPlunge;
+        o.path = rr.path;
+        o.stepover = rr.stepover;
+        o.notes = rr.warnings;
+        for (const auto& w : rr.warnings) s.warnings.push_back(w);
+        // Reach: a side face is finished when the ball touching it at its centroid sits
+        // where the spiral puts the tip (within the scallop), at the nearest sample angle.
+        const int n = rr.anglesPerTurn;
+        for (const auto& sp : sides)
+            for (auto f : sp.faces) {
+                const Vec3 c = ctx.centroid[f] + Rb * ctx.normal[f];  // ball centre, stock frame
+                const double rho = std::hypot(c.y(), c.z());
+                bool ok = false;
+                if (c.x() >= in.x0 && c.x() <= in.x1 && rho > Rb) {
+                    double a = 90.0 - std::atan2(c.z(), c.y()) / kDeg;
+                    a = std::fmod(a, 360.0);
+                    if (a < 0) a += 360.0;
+                    const int j = static_cast<int>(std::lround(a / 360.0 * n)) % n;
+                    // The spiral's samples at angle index j: x grows by the stepover per turn.
+                    const double t = (c.x() - in.x0) / rr.stepover;  // turns from the start
+                    const auto k0 = static_cast<std::size_t>(std::max(0.0, std::floor(t - double(j) / n))) * n + j;
+                    // The tip where the spiral passes the centroid, between its two turns.
+                    const std::size_t k1 = k0 + static_cast<std::size_t>(n);
+                    double tip = -kInf;
+                    if (k1 < rr.tips.size()) {
+                        const double xk0 = in.x0 + (in.x1 - in.x0) * double(k0) / double(rr.tips.size() - 1);
+                        const double w = std::clamp((c.x() - xk0) / rr.stepover, 0.0, 1.0);
+                        tip = (1 - w) * rr.tips[k0] + w * rr.tips[k1];
+                    } else if (k0 < rr.tips.size()) {
+                        tip = rr.tips[k0];
+                    }
+                    ok = tip > -kInf && tip <= rho - Rb + params.rotary.scallop + 0.02;
+                }
+                if (ok) reached[f] = 1;
+                else s.unreachableArea += ctx.area[f];
+            }
+        s.operations.push_back(std::move(o));
+        job.timings.finishing += since(t0);
+        auto tp = Clock::now();
+        buildProgram(s, number);
+        job.timings.programs += since(tp);
+        job.setups.push_back(std::move(s));
+    }
 
     // The mold (seed A.3.5: "We generate a mold for the first one to secure and align the
     // model to the machine during the fabrication of the second region"; Fig. A.22b): a

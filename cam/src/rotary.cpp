@@ -8,6 +8,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <iterator>
 #include <numbers>
 
 namespace fresa::cam {
@@ -105,21 +106,40 @@ std::size_t RadialDrop::triangleCount(int j) const
     return start_[static_cast<std::size_t>(j) + 1] - start_[static_cast<std::size_t>(j)];
 }
 
-DropCutter RadialDrop::at(int j) const
+DropCutter RadialDrop::build(const std::vector<std::uint32_t>& members, double a) const
 {
-    const double a = 2 * kPi * j / n_;
     const double c = std::cos(a), s = std::sin(a);
     core::Mesh m;
-    const std::size_t b = start_[static_cast<std::size_t>(j)], e = start_[static_cast<std::size_t>(j) + 1];
-    m.vertices.reserve(3 * (e - b));
-    for (std::size_t k = b; k < e; ++k) {
-        const auto f = tris_.face(members_[k]);
+    m.vertices.reserve(3 * members.size());
+    for (const auto t : members) {
+        const auto f = tris_.face(t);
         const auto i0 = m.addVertex(turn(tris_.vertices[f[0]], c, s));
         const auto i1 = m.addVertex(turn(tris_.vertices[f[1]], c, s));
         const auto i2 = m.addVertex(turn(tris_.vertices[f[2]], c, s));
         m.addTriangle(i0, i1, i2);
     }
     return DropCutter(m);
+}
+
+DropCutter RadialDrop::at(int j) const
+{
+    const std::size_t b = start_[static_cast<std::size_t>(j)], e = start_[static_cast<std::size_t>(j) + 1];
+    const std::vector<std::uint32_t> members(members_.begin() + static_cast<long>(b), members_.begin() + static_cast<long>(e));
+    return build(members, 2 * kPi * j / n_);
+}
+
+DropCutter RadialDrop::between(int j, double frac) const
+{
+    const int j2 = (j + 1) % n_;
+    const auto range = [&](int k) {
+        return std::pair(members_.begin() + static_cast<long>(start_[static_cast<std::size_t>(k)]),
+                         members_.begin() + static_cast<long>(start_[static_cast<std::size_t>(k) + 1]));
+    };
+    const auto [b1, e1] = range(j);
+    const auto [b2, e2] = range(j2);
+    std::vector<std::uint32_t> members;
+    std::set_union(b1, e1, b2, e2, std::back_inserter(members)); // both lists are sorted
+    return build(members, 2 * kPi * (j + frac) / n_);
 }
 
 const core::ParamTable<RotaryParams>& rotaryParamTable()
@@ -150,12 +170,15 @@ RotaryResult runRotaryFinishing(const RotaryInput& in, const RotaryParams& param
     r.stepover = scallopStepover(in.cutter, params.scallop);
     r.turns = std::max(1, static_cast<int>(std::ceil((in.x1 - in.x0) / r.stepover - 1e-9)));
     r.stepover = (in.x1 - in.x0) / r.turns;
-    const int n = std::clamp(static_cast<int>(std::ceil(2 * kPi * in.outerRadius / params.sampleStep)), 8, 100000);
-    r.anglesPerTurn = n;
-
     double targetReach = R;
     for (const auto& p : in.above) targetReach = std::max(targetReach, p.cutter.diameter / 2);
     const double shankD = std::max(in.shankDiameter, in.cutter.diameter);
+    // The angle step: the sample step at the outer radius, and at most 2 reach there
+    // (RadialDrop::between needs it; material beyond the outer radius only makes the
+    // triangles' windows wider).
+    const double step = std::min(params.sampleStep, 2 * R);
+    const int n = std::clamp(static_cast<int>(std::ceil(2 * kPi * in.outerRadius / step)), 8, 100000);
+    r.anglesPerTurn = n;
     const Cutter shankDisc = flatCutter(shankD);
     progress.report(0.0, "rotary: indexing");
     const RadialDrop target(*in.target, targetReach + 1e-6, n);
@@ -193,8 +216,14 @@ RotaryResult runRotaryFinishing(const RotaryInput& in, const RotaryParams& param
     // Samples: k = t n + j, t = 0..turns (the last turn closes at x1), A = 360 k / n.
     const std::size_t total = static_cast<std::size_t>(r.turns) * n + 1;
     std::vector<double> tip(total, 0.0);
-    const auto xOf = [&](std::size_t k) { return in.x0 + (in.x1 - in.x0) * double(k) / double(total - 1); };
-    std::vector<char> done(static_cast<std::size_t>(n), 0);
+    const auto xOf = [&](double k) { return in.x0 + (in.x1 - in.x0) * k / double(total - 1); };
+    const auto tipAt = [&](const DropCutter& dt, const DropCutter* dr, double x) {
+        double z = std::max(in.floor, holderFloor(x));
+        z = std::max(z, dt.drop(in.cutter, x, 0.0, z));
+        for (const auto& p : in.above) z = std::max(z, dt.drop(p.cutter, x, 0.0, z + p.offset) - p.offset);
+        if (dr) z = std::max(z, dr->drop(shankDisc, x, 0.0, -kInf) - in.fluteLength);
+        return z;
+    };
     const int block = 64;
     for (int j0 = 0; j0 < n; j0 += block) {
         const int j1 = std::min(n, j0 + block);
@@ -202,47 +231,82 @@ RotaryResult runRotaryFinishing(const RotaryInput& in, const RotaryParams& param
             const DropCutter dt = target.at(j);
             std::unique_ptr<DropCutter> dr;
             if (rest) dr = std::make_unique<DropCutter>(rest->at(j));
-            for (std::size_t k = static_cast<std::size_t>(j); k < total; k += static_cast<std::size_t>(n)) {
-                const double x = xOf(k);
-                double z = std::max(in.floor, holderFloor(x));
-                z = std::max(z, dt.drop(in.cutter, x, 0.0, z));
-                for (const auto& p : in.above) z = std::max(z, dt.drop(p.cutter, x, 0.0, z + p.offset) - p.offset);
-                if (dr) z = std::max(z, dr->drop(shankDisc, x, 0.0, -kInf) - in.fluteLength);
-                tip[k] = z;
-            }
+            for (std::size_t k = static_cast<std::size_t>(j); k < total; k += static_cast<std::size_t>(n))
+                tip[k] = tipAt(dt, dr.get(), xOf(double(k)));
         });
-        progress.report(0.05 + 0.9 * double(j1) / n, "rotary: drop-cutter");
+        progress.report(0.05 + 0.75 * double(j1) / n, "rotary: drop-cutter");
     }
-    r.samples = total;
+
+    // Refinement where the heights bend down between samples (see the top of rotary.hpp).
+    std::vector<char> refine(total, 0); // interval k .. k+1
+    for (std::size_t k = 1; k + 1 < total; ++k)
+        if (tip[k] - 0.5 * (tip[k - 1] + tip[k + 1]) > 0.25 * params.tolerance) refine[k - 1] = refine[k] = 1;
+    std::vector<std::vector<std::size_t>> byAngle(static_cast<std::size_t>(n));
+    for (std::size_t k = 0; k + 1 < total; ++k)
+        if (refine[k]) byAngle[k % static_cast<std::size_t>(n)].push_back(k);
+    std::vector<std::array<double, 3>> sub(total, {0, 0, 0}); // tips at k + 1/4, 1/2, 3/4
+    std::vector<int> flagged;
+    for (int j = 0; j < n; ++j)
+        if (!byAngle[static_cast<std::size_t>(j)].empty()) flagged.push_back(j);
+    tbb::parallel_for(std::size_t(0), flagged.size(), [&](std::size_t fi) {
+        const int j = flagged[fi];
+        for (int q = 1; q <= 3; ++q) {
+            const DropCutter dt = target.between(j, q / 4.0);
+            std::unique_ptr<DropCutter> dr;
+            if (rest) dr = std::make_unique<DropCutter>(rest->between(j, q / 4.0));
+            for (const std::size_t k : byAngle[static_cast<std::size_t>(j)])
+                sub[k][static_cast<std::size_t>(q - 1)] = tipAt(dt, dr.get(), xOf(double(k) + q / 4.0));
+        }
+    });
+    progress.report(0.9, "rotary: refinement");
+    std::size_t extra = 0;
+    for (const char f : refine) extra += f ? 3 : 0;
+    r.samples = total + extra;
     r.minTip = *std::min_element(tip.begin(), tip.end());
     r.maxTip = *std::max_element(tip.begin(), tip.end());
     if (r.maxTip > in.clearanceZ - 0.5)
         r.warnings.push_back("rotary finishing: the tool rides up to radius " + std::to_string(r.maxTip) +
                              " mm, near the clearance; the material there is higher than the stock radius");
 
-    // The path: samples merged where the height is linear in k within the tolerance.
-    const auto aOf = [&](std::size_t k) { return 360.0 * double(k) / n; };
+    // The path: the samples in order (refined intervals with their quarter steps), merged
+    // where the height is linear in the sample parameter u within the tolerance.
+    std::vector<std::pair<double, double>> seq; // (u, tip), X and A linear in u
+    seq.reserve(total + extra);
+    for (std::size_t k = 0; k < total; ++k) {
+        seq.emplace_back(double(k), tip[k]);
+        if (k + 1 < total && refine[k])
+            for (int q = 0; q < 3; ++q) seq.emplace_back(double(k) + (q + 1) / 4.0, sub[k][static_cast<std::size_t>(q)]);
+    }
+    for (const auto& [u, z] : seq) {
+        r.minTip = std::min(r.minTip, z);
+        r.maxTip = std::max(r.maxTip, z);
+    }
+    const auto aOf = [&](double u) { return 360.0 * u / n; };
     r.path.add(MoveKind::Rapid, {in.x0, 0.0, in.clearanceZ}, 0.0);
-    r.path.add(MoveKind::Ramp, {in.x0, 0.0, tip[0]}, 0.0);
+    r.path.add(MoveKind::Ramp, {in.x0, 0.0, seq[0].second}, 0.0);
     std::size_t from = 0;
-    for (std::size_t k = 1; k < total; ++k) {
-        // Extend the run from..k+1 while every sample between stays on the line.
-        if (k + 1 < total) {
+    for (std::size_t i = 1; i < seq.size(); ++i) {
+        // Extend the run from..i+1 while every sample between stays on the line.
+        if (i + 1 < seq.size()) {
             bool linear = true;
-            const double z0 = tip[from], z1 = tip[k + 1];
-            for (std::size_t i = from + 1; i <= k && linear; ++i) {
-                const double t = double(i - from) / double(k + 1 - from);
-                linear = std::abs(tip[i] - (z0 + t * (z1 - z0))) <= params.tolerance;
+            const double u0 = seq[from].first, z0 = seq[from].second, u1 = seq[i + 1].first, z1 = seq[i + 1].second;
+            for (std::size_t m = from + 1; m <= i && linear; ++m) {
+                const double t = (seq[m].first - u0) / (u1 - u0);
+                // One-sided: the line may pass above a sample by the tolerance, never below
+                // it (that would cut into the part).
+                const double dz = z0 + t * (z1 - z0) - seq[m].second;
+                linear = dz >= -1e-9 && dz <= params.tolerance;
             }
             // Keep moves short enough that the helix chord stays close to the arc (a move
             // spans at most 10 degrees of A).
-            if (linear && aOf(k + 1) - aOf(from) <= 10.0 + 1e-9) continue;
+            if (linear && aOf(u1) - aOf(u0) <= 10.0 + 1e-9) continue;
         }
-        r.path.add(MoveKind::Cut, {xOf(k), 0.0, tip[k]}, aOf(k));
-        from = k;
-        if ((k & 8191) == 0) progress.check();
+        r.path.add(MoveKind::Cut, {xOf(seq[i].first), 0.0, seq[i].second}, aOf(seq[i].first));
+        from = i;
+        if ((i & 8191) == 0) progress.check();
     }
-    r.path.add(MoveKind::Rapid, {in.x1, 0.0, in.clearanceZ}, aOf(total - 1));
+    r.path.add(MoveKind::Rapid, {in.x1, 0.0, in.clearanceZ}, aOf(double(total - 1)));
+    r.tips = std::move(tip);
     progress.report(1.0, "rotary");
     return r;
 }

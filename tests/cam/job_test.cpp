@@ -371,3 +371,79 @@ TEST(Job, FeedsAboveTheMachineAreClampedWithAWarning)
 
 } // namespace
 } // namespace fresa::cam
+
+namespace fresa::cam {
+namespace {
+
+TEST(Job, RotaryFinishingSpiralsOverTheSidesWithInverseTimeFeeds)
+{
+    Fixture f;
+    JobParams p = fastParams();
+    p.rotaryFinishing = true;
+    p.rotary.scallop = 0.05;
+    core::NullProgress np;
+    const JobPlan plan = boxPlan();
+    const Job job = runJob(plan, p, f.machine, f.tools, np);
+    const double L = plan.stock.length, Rs = plan.stock.diameter / 2;
+    // Four side setups that only rough, the rotary setup, then the ends and the mold.
+    ASSERT_EQ(job.setups.size(), 8u);
+    for (int i = 0; i < 4; ++i) {
+        EXPECT_EQ(job.setups[static_cast<std::size_t>(i)].operations.size(), 1u);
+        EXPECT_EQ(job.setups[static_cast<std::size_t>(i)].operations[0].tool.id, p.roughingTool);
+    }
+    const auto& r = job.setups[4];
+    ASSERT_TRUE(r.rotary);
+    EXPECT_EQ(r.kind, fresa::cam::Setup::Kind::Side);
+    EXPECT_EQ(r.name, "rotary");
+    ASSERT_EQ(r.operations.size(), 1u);
+    const Operation& op = r.operations[0];
+    // The box's side faces are reached, but for strips a ball radius wide at the ends.
+    const double sideArea = 2 * (2 * kHalfX + 2 * kHalfY) * 2 * kHalfZ;
+    EXPECT_LT(r.unreachableArea, 0.1 * sideArea);
+
+    // Read back: G93 moves turning A one way, the surface feed as planned, no gouge.
+    const std::string text = gcode::post(r.program, gcode::Dialect::LinuxCnc, postOptionsFor(f.machine, gcode::Dialect::LinuxCnc));
+    EXPECT_NE(text.find("G93"), std::string::npos);
+    const auto parsed = gcode::parse(text, "rotary");
+    ASSERT_TRUE(parsed.errors.empty());
+    const auto result = gcode::interpret(parsed, {});
+    ASSERT_TRUE(result.errors.empty());
+    const Vec3 a = Vec3::UnitZ(), u = referencePerpendicular(a);
+    Eigen::Matrix3d R;
+    R.row(0) = a.transpose();
+    R.row(1) = u.transpose();
+    R.row(2) = a.cross(u).transpose();
+    const auto rotX = [](double deg) {
+        return Eigen::AngleAxisd(deg * M_PI / 180, Vec3::UnitX()).toRotationMatrix();
+    };
+    int turning = 0;
+    double lastA = -1e9;
+    for (const auto& m : result.moves) {
+        if (m.kind != gcode::Move::Feed || m.start.a == m.end.a) continue;
+        ++turning;
+        EXPECT_TRUE(m.inverseTime) << "line " << m.line;
+        EXPECT_GT(m.end.a, m.start.a) << "line " << m.line;
+        EXPECT_GE(m.end.a, lastA);
+        lastA = m.end.a;
+        // Surface feed: the tip's chord in the stock frame over the move's duration.
+        const Vec3 p0 = rotX(-m.start.a) * Vec3(m.start.x, m.start.y, m.start.z);
+        const Vec3 p1 = rotX(-m.end.a) * Vec3(m.end.x, m.end.y, m.end.z);
+        // (Positions are written to 0.001 mm: short moves read back a little off.)
+        if ((p1 - p0).norm() > 0.2) {
+            EXPECT_NEAR((p1 - p0).norm() * m.inverseTimeFeed, op.feed, 0.01 * op.feed) << "line " << m.line;
+        }
+        // The ball's centre stays a radius off the box all along the helix.
+        for (int k = 0; k <= 4; ++k) {
+            const double t = k / 4.0, aa = m.start.a + t * (m.end.a - m.start.a);
+            const Vec3 tip(m.start.x + t * (m.end.x - m.start.x), 0.0, m.start.z + t * (m.end.z - m.start.z));
+            const Vec3 c = R.transpose() * (rotX(-aa) * (tip + Vec3(0, 0, 0.5)) - Vec3(L / 2, 0, 0));
+            EXPECT_GE(boxDistance(c), 0.5 - 2e-3) << "ball gouges at line " << m.line;
+            EXPECT_LE(tip.z(), Rs + p.clearance + 1e-6);
+        }
+    }
+    EXPECT_GT(turning, 100);
+    EXPECT_GT(lastA, 360.0 * 10); // many turns, one way
+}
+
+} // namespace
+} // namespace fresa::cam

@@ -87,6 +87,19 @@ TEST(RadialDrop, CullingChangesNoAnswer)
         }
     }
     EXPECT_EQ(compared, 13 * 40 * 3);
+    // Between two indices: the union of their triangles answers as the whole mesh does.
+    for (int j = 0; j < 90; j += 11)
+        for (const double frac : {0.25, 0.5, 0.75}) {
+            const DropCutter full(turned(m, (j + frac) * 4.0));
+            const DropCutter mid = rd.between(j, frac);
+            for (int i = 0; i < 20; ++i) {
+                const double x = ux(rng);
+                const double f = full.drop(ballCutter(1.0), x, 0.0, -1e9);
+                if (f >= 0) {
+                    EXPECT_DOUBLE_EQ(mid.drop(ballCutter(1.0), x, 0.0, -1e9), f) << j << " + " << frac;
+                }
+            }
+        }
 }
 
 TEST(RadialDrop, CullingOnKittenAgreesWithTheWholeMesh)

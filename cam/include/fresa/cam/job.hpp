@@ -32,6 +32,7 @@
 
 #include "fresa/cam/finishing.hpp"
 #include "fresa/cam/plan.hpp"
+#include "fresa/cam/rotary.hpp"
 #include "fresa/cam/roughing.hpp"
 #include "fresa/cam/toolpath.hpp"
 #include "fresa/core/params.hpp"
@@ -91,13 +92,19 @@ struct JobParams {
     bool libraryCutting = true;
     bool endSetups = true;             ///< mill the two ends after unclamping
     bool bottomFirst = true;           ///< which end is milled first (the second stands in the mold)
+    /// Finish the side zone with one continuous rotary spiral (rotary.hpp) after the side
+    /// setups' roughing, instead of one raster per side setup: no seams between charts,
+    /// G93 feeds. Faces the radial tool cannot reach are reported as unreachable.
+    bool rotaryFinishing = false;
     RoughingParams roughing;
     FinishingParams finishing;
+    RotaryParams rotary;
 };
 
 /// Flags: material, roughing-tool, finishing-tool, allowance, axial-allowance, clearance,
-/// grid-cell, rest-resolution, overlap, plunge-ratio, end-setups, bottom-first; plus
-/// roughingParamTable() and finishingParamTable() (see jobParameterInfos / setJobParameter).
+/// grid-cell, rest-resolution, overlap, plunge-ratio, end-setups, bottom-first,
+/// rotary-finishing; plus roughingParamTable(), finishingParamTable() and
+/// rotaryParamTable() (see jobParameterInfos / setJobParameter).
 const core::ParamTable<JobParams>& jobParamTable();
 std::vector<core::ParamInfo> jobParameterInfos();
 bool setJobParameter(JobParams& params, const std::string& name, const std::string& value);
@@ -124,7 +131,10 @@ struct Operation {
 };
 
 struct Setup {
+    /// A rotary setup (JobParams::rotaryFinishing) is a Side whose program turns A while
+    /// cutting (its operations' moves carry ToolpathMove::a); aDeg is then its start, 0.
     enum class Kind { Side, EndFirst, Mold, EndSecond } kind = Kind::Side;
+    bool rotary = false;
     std::string name;                 ///< file stem part: "side-a090", "end-bottom"
     std::string title;                ///< "setup 2 of 6: A = 90 deg, charts 3, 5"
     double aDeg = 0;                  ///< A index (side setups), degrees in [0, 360)

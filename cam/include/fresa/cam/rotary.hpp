@@ -21,7 +21,12 @@
 // that leaves the scallop height (scallopStepover, for a flat surface along X). The samples
 // at one angle index j come from one DropCutter, so each index is built once. Runs of
 // samples whose height is linear in k within `tolerance` are merged (X and A are linear in
-// k, so the merged move is the same helix).
+// k, so the merged move is the same helix); the merged line may pass above a sample, never
+// below it. Between samples the tool moves on a straight
+// line in (X, Z, A): where the heights bend down (a convex edge passes between two
+// samples, the tip should rise between them), each such interval gets three more samples
+// at quarter steps, which cuts the error of the straight line 16-fold (on a sharp edge
+// from ~0.004 to ~0.0003 mm with a 1 mm ball).
 //
 // Safety. The tip is the highest of: the cutter on the target (`target`: the part with the
 // material that must stay, in the stock frame), each wider tool part on the target (the
@@ -56,10 +61,16 @@ public:
     /// The triangles of the mesh that can meet a cutter of radius <= reach standing over
     /// (x, 0) at A_j, turned by A_j (work frame), as a drop-cutter index.
     DropCutter at(int j) const;
+    /// The same for the angle (j + frac) 360 / N, 0 <= frac <= 1: the triangles of indices j
+    /// and j + 1 (every triangle within reach at an angle between them is within reach at one
+    /// of them when the angle step is at most 2 reach / radius, which the constructor's
+    /// caller ensures: see runRotaryFinishing).
+    DropCutter between(int j, double frac) const;
     /// How many triangles at(j) holds.
     std::size_t triangleCount(int j) const;
 
 private:
+    DropCutter build(const std::vector<std::uint32_t>& members, double angleRad) const;
     core::Mesh tris_;                       ///< fan-triangulated copy, stock frame
     std::vector<std::size_t> start_;        ///< CSR over angle indices
     std::vector<std::uint32_t> members_;    ///< triangle indices per angle index
@@ -104,6 +115,9 @@ struct RotaryResult {
     int anglesPerTurn = 0;
     int turns = 0;
     std::size_t samples = 0;   ///< tip heights computed
+    /// The tip radius of every sample k (A = 360 k / anglesPerTurn, X = x0 + (x1 - x0) k /
+    /// (samples - 1)), mm, before merging.
+    std::vector<double> tips;
     double minTip = 0, maxTip = 0;  ///< mm: the lowest and highest tip radius on the spiral
     std::vector<std::string> warnings;
 };
