@@ -670,6 +670,69 @@ void flutePrimitives(const SimCutter& cutter, const Step& st, double tolerance, 
     }
 }
 
+/// A cheap superset of raySweptCylinder()'s interval on the rays of one grid d, for
+/// skipping rays whose material it misses. With e = o - base, u = e_d, perp() the part
+/// across the axis a: a point o + t u lies in the sweep when, for some s in [0, 1],
+///  - axially 0 <= e.a + t u_d - s (motion.a) <= height, so t lies between
+///    (min(0, motion.a) - e.a) / u_d and (height + max(0, motion.a) - e.a) / u_d;
+///  - radially |perp(e) + t F - s G| <= r with F = perp(u), G = perp(motion), whose
+///    projection on F gives |e.F + t |F|^2 - s G.F| <= r |F|.
+/// Both bounds are widened by a margin far above the rounding of the exact computation
+/// (whose points satisfy the constraints only to rounding), so that the computed exact
+/// interval always lies inside.
+struct CylinderBound {
+    Vec3 base = Vec3::Zero(), axis = Vec3::UnitZ(), F = Vec3::Zero();
+    int d = 0;
+    bool axial = false, radial = false;
+    double ua = 0, aLo = 0, aHi = 0, ff = 0, rLo = 0, rHi = 0, margin = 0;
+
+    CylinderBound() = default;
+    CylinderBound(const SweptCylinder& c, int grid) : base(c.base), axis(c.axis), d(grid)
+    {
+        ua = c.axis[d];
+        const double da = c.motion.dot(c.axis);
+        Vec3 u = Vec3::Zero();
+        u[d] = 1.0;
+        F = u - ua * c.axis;
+        ff = F.squaredNorm();
+        const double scale = c.r + c.height + c.motion.norm() + 1.0;
+        axial = std::abs(ua) > 1e-6;
+        if (axial) {
+            aLo = std::min(0.0, da);
+            aHi = c.height + std::max(0.0, da);
+        }
+        radial = ff > 1e-6;
+        if (radial) {
+            const double gf = (c.motion - da * c.axis).dot(F), rf = c.r * std::sqrt(ff);
+            rLo = std::min(0.0, gf) - rf;
+            rHi = std::max(0.0, gf) + rf;
+        }
+        margin = 1e-6 * scale;
+    }
+
+    /// [lo, hi] containing the exact interval along the ray through o (infinite when unbounded).
+    std::pair<double, double> range(const Vec3& o) const
+    {
+        double lo = -std::numeric_limits<double>::infinity(), hi = -lo;
+        const Vec3 e = o - base;
+        if (axial) {
+            const double ea = e.dot(axis);
+            double t0 = (aLo - ea) / ua, t1 = (aHi - ea) / ua;
+            if (t0 > t1) std::swap(t0, t1);
+            const double m = margin * (1.0 + std::abs(ea)) / std::abs(ua);
+            lo = t0 - m;
+            hi = t1 + m;
+        }
+        if (radial) {
+            const double ef = e.dot(F);
+            const double m = margin * (1.0 + std::abs(ef)) / ff;
+            lo = std::max(lo, (rLo - ef) / ff - m);
+            hi = std::min(hi, (rHi - ef) / ff + m);
+        }
+        return {lo, hi};
+    }
+};
+
 } // namespace
 
 // ---------------------------------------------------------------------------------------
@@ -706,14 +769,34 @@ struct DexelAccess {
     static void refreshBrick(DexelStock& s, int d, int b1, int b2)
     {
         const int a1 = p1(d), a2 = p2(d);
+        // The bits only steer which bricks are skipped: any superset of the material's
+        // segments gives the same cuts. A multiplication by the inverse segment length
+        // (instead of segmentBits' division) is off by far less than the 1e-9 segment by
+        // which each end is widened here, so the result still contains segmentBits'.
+        const double inv = 64.0 / (s.n_[d] * s.h_), o = s.origin_[d];
         std::uint64_t bits = 0;
         for (int i2 = b2 * kBrick; i2 < std::min(s.n_[a2], (b2 + 1) * kBrick); ++i2)
             for (int i1 = b1 * kBrick; i1 < std::min(s.n_[a1], (b1 + 1) * kBrick); ++i1)
-                for (const Interval& iv : s.rays_[d][static_cast<std::size_t>(i1) + static_cast<std::size_t>(s.n_[a1]) * i2])
-                    bits |= segmentBits(s, d, iv.lo, iv.hi);
+                for (const Interval& iv : s.rays_[d][static_cast<std::size_t>(i1) + static_cast<std::size_t>(s.n_[a1]) * i2]) {
+                    const double k0 = std::floor((iv.lo - o) * inv - 1e-9), k1 = std::floor((iv.hi - o) * inv + 1e-9);
+                    if (k1 < 0 || k0 > 63) continue;
+                    const int ka = k0 < 0 ? 0 : static_cast<int>(k0), kb = k1 > 63 ? 63 : static_cast<int>(k1);
+                    bits |= (~std::uint64_t{0} >> (63 - kb)) & (~std::uint64_t{0} << ka);
+                }
         const std::size_t b = static_cast<std::size_t>(b1) + static_cast<std::size_t>(s.bricksAcross_[d]) * b2;
         s.brickBits_[d][b] = bits;
         s.brickDirty_[d][b] = 0;
+    }
+
+    /// Rows [i2lo, i2hi] of grid d that forRaysInBox visits for `box` (stride 1); empty
+    /// (lo > hi) when it visits none.
+    static std::pair<int, int> boxRows(const DexelStock& s, const core::BoundingBox& box, int d)
+    {
+        const int a1 = p1(d), a2 = p2(d);
+        const auto [i1lo, i1hi] = range(s, a1, box.min[a1], box.max[a1]);
+        const auto rows = range(s, a2, box.min[a2], box.max[a2]);
+        if (i1lo > i1hi || rows.first > rows.second) return {1, 0};
+        return rows;
     }
 
     /// Calls f(d, rayIndex, origin, tLo, tHi) -> double for every ray of every grid in the
@@ -721,10 +804,15 @@ struct DexelAccess {
     /// `mutableStock`: the same stock when f may remove material (cut): bricks are then
     /// refreshed when dirty and marked dirty where f returned > 0. Null: read-only (bits
     /// possibly stale, still a superset).
+    /// `rowClass` (0 or 1; -1 all rows): only the rows of the brick rows b2 with
+    /// b2 % 2 == rowClass, so that two calls on the two classes share no brick and may run
+    /// concurrently (each then serial). `rowSums` (with onlyGrid and stride 1): each row's
+    /// sum is stored at rowSums[i2 - boxRows().first] (the caller adds them in row order,
+    /// which is how the sum is formed here).
     template <class F>
     static double forRaysInBox(const DexelStock& s, const core::BoundingBox& box, F&& f, bool parallel = true,
                                int stride = 1, const Primitive* prim = nullptr, DexelStock* mutableStock = nullptr,
-                               int onlyGrid = -1)
+                               int onlyGrid = -1, int rowClass = -1, double* rowSums = nullptr)
     {
         double total = 0.0;
         for (int d = 0; d < 3; ++d) {
@@ -786,8 +874,19 @@ struct DexelAccess {
                 }
                 return sum;
             };
-            if (serial) {
-                for (int i2 = i2lo; i2 <= i2hi; i2 += stride) total += row(i2);
+            if (rowClass >= 0) {
+                for (int b2 = i2lo / kBrick + ((i2lo / kBrick) % 2 != rowClass ? 1 : 0); b2 <= i2hi / kBrick; b2 += 2)
+                    for (int i2 = std::max(i2lo, b2 * kBrick); i2 <= std::min(i2hi, b2 * kBrick + kBrick - 1); ++i2) {
+                        const double v = row(i2);
+                        if (rowSums) rowSums[i2 - i2lo] = v;
+                        total += v;
+                    }
+            } else if (serial) {
+                for (int i2 = i2lo; i2 <= i2hi; i2 += stride) {
+                    const double v = row(i2);
+                    if (rowSums) rowSums[i2 - i2lo] = v;
+                    total += v;
+                }
             } else {
                 std::vector<double> sums(rows, 0.0);
                 tbb::parallel_for(tbb::blocked_range<int>(i2lo / kBrick, i2hi / kBrick + 1),
@@ -798,6 +897,7 @@ struct DexelAccess {
                                               sums[i2 - i2lo] = row(i2);
                                   });
                 for (double v : sums) total += v;
+                if (rowSums) std::copy(sums.begin(), sums.end(), rowSums);
             }
         }
         return total;
@@ -836,21 +936,33 @@ struct DexelAccess {
         return std::hypot(y0 + t * dy, z0 + t * dz) - rb >= s.materialRadius_;
     }
 
-    /// Cuts primitive p from grid `grid` only: the three grids share no data, so a move's
-    /// primitives run on the grids concurrently (each grid in the primitives' order).
-    static double cutPrimitive(DexelStock& s, const Primitive& p, int grid)
+    static core::BoundingBox boxOf(const Primitive& p) { return p.capsule ? capsuleBox(p.cap) : sweptCylinderBox(p.cyl); }
+
+    /// Cuts primitive p from grid `grid` only, rows of brick-row class `rowClass` (-1 all),
+    /// row sums to `rowSums` (see forRaysInBox). The three grids share no data, and the two
+    /// row classes of a grid share no brick, so a move's primitives run on the six
+    /// (grid, class) parts concurrently, each part in the primitives' order.
+    static double cutPrimitive(DexelStock& s, const Primitive& p, int grid, int rowClass = -1, double* rowSums = nullptr)
     {
-        const core::BoundingBox box = p.capsule ? capsuleBox(p.cap) : sweptCylinderBox(p.cyl);
+        const core::BoundingBox box = boxOf(p);
         const double minPiece = kSliverFraction * s.h_;
+        CylinderBound bound;
+        if (!p.capsule) bound = CylinderBound(p.cyl, grid);
         return forRaysInBox(s, box, [&](int d, std::size_t ray, const Vec3& o, double tLo, double tHi) {
             IntervalList& list = s.rays_[d][ray];
             // Rays whose material does not reach into the primitive's box range along
             // them cannot lose anything: skip the exact interval.
             if (!meets(list, tLo, tHi)) return 0.0;
+            // Nor those whose material misses a cheap superset of the exact interval
+            // (subtract() would leave them untouched: the result is the same).
+            if (!p.capsule) {
+                const auto [lo, hi] = bound.range(o);
+                if (!(lo <= hi) || !meets(list, std::max(lo, tLo), std::min(hi, tHi))) return 0.0;
+            }
             const Span sp = interval(d, o, p, tLo, tHi);
             if (sp.empty()) return 0.0;
             return subtract(list, sp.lo, sp.hi, minPiece);
-        }, /*parallel=*/true, /*stride=*/1, &p, &s, grid);
+        }, /*parallel=*/rowClass < 0, /*stride=*/1, &p, &s, grid, rowClass, rowSums);
     }
 
     /// Highest work-frame Z of the grid box in a fixed frame, mm.
@@ -1090,14 +1202,59 @@ double DexelAccess::cutImpl(DexelStock& s, const SimCutter& cutter, const gcode:
     prims.erase(std::remove_if(prims.begin(), prims.end(), [&](const Primitive& p) { return beyondMaterialRadius(s, p); }),
                 prims.end());
     if (prims.empty()) return 0.0;
-    // Per grid in primitive order, grids in parallel; the sums are added in grid order, so
-    // the result does not depend on the thread count.
-    std::array<double, 3> removed{0.0, 0.0, 0.0};
+    // Six parts (grid, brick-row class) in parallel (one after the other for small moves),
+    // each in primitive order. Each row's
+    // sum is kept, and per grid and primitive the rows are added in row order, the
+    // primitives in their order and the grids in grid order: the result does not depend
+    // on the thread count (nor on the split: it is the sum a serial sweep forms).
     const std::vector<Primitive>& list = prims;
-    auto grid = [&](int d) {
-        for (const Primitive& p : list) removed[d] += cutPrimitive(s, p, d);
+    // (Plain references: a thread_local named inside the tasks would be the worker's own.)
+    thread_local std::vector<std::array<std::pair<int, int>, 3>> rowsStore;
+    thread_local std::vector<std::array<std::size_t, 3>> offsetsStore;
+    thread_local std::vector<double> rowSumsStore;
+    auto& rows = rowsStore;
+    auto& offsets = offsetsStore;
+    auto& rowSums = rowSumsStore;
+    rows.resize(list.size());
+    offsets.resize(list.size());
+    std::size_t total = 0;
+    double work = 0.0;  // rays in the primitives' boxes: small moves are not worth the tasks
+    for (std::size_t k = 0; k < list.size(); ++k) {
+        const core::BoundingBox box = boxOf(list[k]);
+        for (int d = 0; d < 3; ++d) {
+            rows[k][d] = boxRows(s, box, d);
+            const auto cols = range(s, p1(d), box.min[p1(d)], box.max[p1(d)]);
+            work += std::max(0.0, static_cast<double>(cols.second - cols.first + 1)) *
+                    std::max(0, rows[k][d].second - rows[k][d].first + 1);
+            offsets[k][d] = total;
+            total += static_cast<std::size_t>(std::max(0, rows[k][d].second - rows[k][d].first + 1));
+        }
+    }
+    rowSums.assign(total, 0.0);
+    auto part = [&](int d, int rowClass) {
+        for (std::size_t k = 0; k < list.size(); ++k)
+            if (rows[k][d].first <= rows[k][d].second)
+                cutPrimitive(s, list[k], d, rowClass, rowSums.data() + offsets[k][d]);
     };
-    tbb::parallel_invoke([&] { grid(0); }, [&] { grid(1); }, [&] { grid(2); });
+    if (work < 6000.0) {
+        for (int i = 0; i < 6; ++i) part(i / 2, i % 2);
+    } else {
+        // Large moves (roughing): the grids concurrently, each primitive's rows in
+        // parallel by brick rows inside (forRaysInBox), row sums kept as above.
+        auto grid = [&](int d) {
+            for (std::size_t k = 0; k < list.size(); ++k)
+                if (rows[k][d].first <= rows[k][d].second)
+                    cutPrimitive(s, list[k], d, -1, rowSums.data() + offsets[k][d]);
+        };
+        tbb::parallel_invoke([&] { grid(0); }, [&] { grid(1); }, [&] { grid(2); });
+    }
+    std::array<double, 3> removed{0.0, 0.0, 0.0};
+    for (int d = 0; d < 3; ++d)
+        for (std::size_t k = 0; k < list.size(); ++k) {
+            double sum = 0.0;
+            for (int i2 = rows[k][d].first; i2 <= rows[k][d].second; ++i2) sum += rowSums[offsets[k][d] + (i2 - rows[k][d].first)];
+            removed[d] += sum;
+        }
     return (removed[0] + removed[1] + removed[2]) * s.h_ * s.h_ / 3.0;
 }
 
@@ -1212,16 +1369,38 @@ double DexelStock::collisionVolume(const SimCutter& cutter, double shankLength, 
     return DexelAccess::collisionImpl(*this, cutter, shankLength, noA(from), noA(to), frame, sampleSpacing);
 }
 
+namespace {
+
+/// floor(num / den) for den > 0, bit for bit, mostly by a multiplication with inv =
+/// 1 / den: num * inv and the rounded quotient differ by a few ulps, so their floors can
+/// only differ when the quotient lies within 1e-9 (relative) of an integer, and then the
+/// division decides.
+double floorDiv(double num, double den, double inv)
+{
+    const double q = num * inv, f = std::floor(q);
+    const double frac = q - f;
+    if (frac > 1e-9 * (1.0 + std::abs(q)) && frac < 1.0 - 1e-9 * (1.0 + std::abs(q))) return f;
+    return std::floor(num / den);
+}
+
+} // namespace
+
 bool DexelStock::isMaterial(const Vec3& p) const
 {
-    int votes = 0;
-    for (int d = 0; d < 3; ++d) {
+    // The cell of p along each axis (the nearest ray of each grid).
+    const double inv = 1.0 / h_;
+    std::array<double, 3> f;
+    for (int a = 0; a < 3; ++a) f[a] = floorDiv(p[a] - origin_[a], h_, inv);
+    auto vote = [&](int d) {
         const int a1 = DexelAccess::p1(d), a2 = DexelAccess::p2(d);
-        const double f1 = std::floor((p[a1] - origin_[a1]) / h_), f2 = std::floor((p[a2] - origin_[a2]) / h_);
-        if (f1 < 0 || f2 < 0 || f1 >= n_[a1] || f2 >= n_[a2]) continue;
-        if (containsPoint(ray(d, static_cast<int>(f1), static_cast<int>(f2)), p[d])) ++votes;
-    }
-    return votes >= 2;
+        const double f1 = f[a1], f2 = f[a2];
+        if (f1 < 0 || f2 < 0 || f1 >= n_[a1] || f2 >= n_[a2]) return false;
+        return containsPoint(ray(d, static_cast<int>(f1), static_cast<int>(f2)), p[d]);
+    };
+    // Majority of three: when the first two agree the third cannot change it.
+    const bool v0 = vote(0), v1 = vote(1);
+    if (v0 == v1) return v0;
+    return vote(2);
 }
 
 double DexelStock::axisField(int d, const Vec3& p, double clamp) const
