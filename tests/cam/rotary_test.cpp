@@ -219,3 +219,15 @@ TEST(RotaryFinishing, BadInputIsRefused)
     EXPECT_THROW(RadialDrop(cyl, 0.0, 90), core::UsageError);
     EXPECT_THROW(RadialDrop(cyl, 1.0, 4), core::UsageError);
 }
+
+TEST(RotaryFinishing, PathLengthIsMeasuredOverThePart)
+{
+    // One turn at radius 10 with no X advance: the tip travels ~2 pi 10 over the part.
+    Toolpath p;
+    for (int k = 0; k <= 360; ++k) p.add(MoveKind::Cut, {5.0, 0.0, 10.0}, double(k));
+    EXPECT_NEAR(p.length(MoveKind::Cut), 2 * std::numbers::pi * 10, 1e-3);
+    // Without A the same points have no length.
+    Toolpath q;
+    for (int k = 0; k <= 360; ++k) q.add(MoveKind::Cut, {5.0, 0.0, 10.0});
+    EXPECT_DOUBLE_EQ(q.length(MoveKind::Cut), 0.0);
+}

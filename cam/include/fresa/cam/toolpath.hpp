@@ -37,7 +37,8 @@ struct Toolpath {
     void add(MoveKind kind, const core::Vec3& to) { moves.push_back({kind, to}); }
     void add(MoveKind kind, const core::Vec3& to, double aDeg) { moves.push_back({kind, to, aDeg}); }
     bool empty() const { return moves.empty(); }
-    /// Path length of the moves of one kind, mm, starting from the first move's target.
+    /// Path length of the moves of one kind, mm, starting from the first move's target;
+    /// moves that turn A are measured over the part (chords of the helix).
     double length(MoveKind kind) const;
 };
 
