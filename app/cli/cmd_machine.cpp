@@ -425,7 +425,7 @@ int runSend(const std::vector<std::string>& words, const GuiLauncher&)
                         progress.finish();
                         std::int64_t m0 = 0;
                         for (const auto& l : f.lines)
-                            if (l.sourceLine <= st.lastAcknowledgedSourceLine && (l.text == "M0" || l.text == "M00"))
+                            if (l.sourceLine <= st.lastAcknowledgedSourceLine && m::isProgramPause(l.text))
                                 m0 = l.sourceLine;
                         const std::string msg = pauseMessage(f.text, m0);
                         std::fprintf(stderr, "\nprogram paused (M0, line %lld)%s%s\n", static_cast<long long>(m0),

@@ -105,23 +105,6 @@ m::SimServerOptions builtInSimulator()
     return o;
 }
 
-bool isProgramPause(std::string_view text)
-{
-    for (std::size_t i = 0; i < text.size(); ++i) {
-        if (text[i] != 'M') continue;
-        std::size_t j = i + 1;
-        int value = 0;
-        std::size_t digits = 0;
-        while (j < text.size() && text[j] >= '0' && text[j] <= '9' && digits < 4) {
-            value = value * 10 + (text[j] - '0');
-            ++j;
-            ++digits;
-        }
-        if (digits == 0 || (j < text.size() && (text[j] == '.' || (text[j] >= '0' && text[j] <= '9')))) continue;
-        if (value == 0 || value == 1) return true;
-    }
-    return false;
-}
 
 std::vector<m::Realtime> overrideCommands(Override kind, int percent)
 {
@@ -352,7 +335,7 @@ void MachineEngine::watchHold()
     std::int64_t line = 0;
     const std::size_t sent = std::min(streamer_->stats().sent, lines_.size());
     for (std::size_t i = pauseSearchFrom_; i < sent; ++i)
-        if (isProgramPause(lines_[i].text)) {
+        if (m::isProgramPause(lines_[i].text)) {
             line = lines_[i].sourceLine;
             pauseSearchFrom_ = i + 1;
             break;

@@ -118,9 +118,6 @@ struct MachineJob {
     bool checkOnly = false;  ///< the $C run alone
 };
 
-/// True when the cleaned line `text` (machine::cleanGcodeLine) holds M0 or M1 (M00, M01):
-/// a program pause that GRBL executes as a hold until cycle start.
-bool isProgramPause(std::string_view text);
 
 /// Real-time override kinds.
 enum class Override { Feed, Rapid, Spindle };

@@ -299,6 +299,7 @@ VerifyResult runVerify(const VerifyInput& input, const VerifyParams& params, cor
         }
         gcode::InterpretParams ip;
         ip.arcTolerance = params.chordTolerance;
+        ip.manualToolChangeAtPause = true; // GRBL-family programs: "T<n> M0" is the tool change
         const gcode::Vec4 park{0.0, 0.0, top + params.parkHeight, state ? state->position.a : 0.0};
         if (state) {
             ip.initialState = *state;

@@ -419,7 +419,13 @@ public:
             }
         }
         // 25. stop.
-        if (d.m[MStop] == 0 || d.m[MStop] == 1) emit(Move::Pause, s, s.position, s.position);
+        if (d.m[MStop] == 0 || d.m[MStop] == 1) {
+            if (params_.manualToolChangeAtPause && s.selectedTool != s.tool) {
+                s.tool = s.selectedTool;
+                emit(Move::ToolChange, s, s.position, s.position);
+            }
+            emit(Move::Pause, s, s.position, s.position);
+        }
         if (d.m[MStop] == 2 || d.m[MStop] == 30) {
             // LinuxCNC's M2/M30 reset: G54 G17 G90 G94 M5, motion mode G1.
             s.wcs = 0;

@@ -184,7 +184,12 @@ void DialectWriter::operatorToolChange(PostOutput& out, const ToolChange& change
 {
     out.message("change to tool " + describeTool(change.tool, change.name, change.diameter, out.options().format) +
                 ", set its length, then resume");
-    out.code("M0");
+    // The T word names the tool for readers of the program (a simulator, a sender); GRBL
+    // and grblHAL take it and do nothing with it without M6.
+    std::string code = "T";
+    code += std::to_string(change.tool);
+    code += " M0";
+    out.code(code);
 }
 
 void DialectWriter::pausePrompt(PostOutput& out, const Pause& pause)
@@ -195,8 +200,14 @@ void DialectWriter::pausePrompt(PostOutput& out, const Pause& pause)
 
 std::string describeTool(int tool, const std::string& name, double diameter, const NumberFormat& format)
 {
-    return "T" + std::to_string(tool) + " " + orDash(name) + ", D" +
-           formatNumber(diameter, format.linearDecimals, true) + " mm";
+    std::string out = "T";
+    out += std::to_string(tool);
+    out += ' ';
+    out += orDash(name);
+    out += ", D";
+    out += formatNumber(diameter, format.linearDecimals, true);
+    out += " mm";
+    return out;
 }
 
 // ---------------------------------------------------------------------------------------------

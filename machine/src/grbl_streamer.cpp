@@ -86,6 +86,25 @@ std::vector<StreamLine> prepareProgram(std::string_view text, const std::string&
     return lines;
 }
 
+bool isProgramPause(std::string_view text)
+{
+    for (std::size_t i = 0; i < text.size(); ++i) {
+        if (text[i] != 'M') continue;
+        std::size_t j = i + 1;
+        int value = 0;
+        std::size_t digits = 0;
+        while (j < text.size() && text[j] >= '0' && text[j] <= '9' && digits < 4) {
+            value = value * 10 + (text[j] - '0');
+            ++j;
+            ++digits;
+        }
+        // M0 and M1 only: not M01.5, not M100.
+        if (digits == 0 || (j < text.size() && (text[j] == '.' || (text[j] >= '0' && text[j] <= '9')))) continue;
+        if (value == 0 || value == 1) return true;
+    }
+    return false;
+}
+
 bool needsSendResponse(std::string_view line)
 {
     if (!line.empty() && line.front() == '$') return line.substr(0, 3) != "$J=";

@@ -381,18 +381,6 @@ TEST(MachinePanel, CheckFirstRunsTheJobThroughCheckModeThenStreamsIt)
     EXPECT_EQ(panel.worker().streamersCreated(), 1);
 }
 
-TEST(MachineWorker, IsProgramPauseFindsM0AndM1Only)
-{
-    EXPECT_TRUE(isProgramPause("M0"));
-    EXPECT_TRUE(isProgramPause("M00"));
-    EXPECT_TRUE(isProgramPause("G0Z5M0"));
-    EXPECT_TRUE(isProgramPause("M1"));
-    EXPECT_FALSE(isProgramPause("M3S1000"));
-    EXPECT_FALSE(isProgramPause("M30"));
-    EXPECT_FALSE(isProgramPause("M10"));
-    EXPECT_FALSE(isProgramPause("G1X10"));
-    EXPECT_FALSE(isProgramPause("M0.5"));
-}
 
 /// A tool change in the middle: the (MSG, ...) comment says what to do at the M0 (line 6).
 const char* const kToolChange = "(fresa test: tool change)\n"

@@ -23,11 +23,23 @@ TEST(PostGrblHal, WithoutToolChangeSupportItPauses)
 {
     const std::string text = post(syntheticProgram(true), Dialect::GrblHal, {});
     EXPECT_EQ(text.find("M6"), std::string::npos) << text;
-    EXPECT_NE(text.find("M5\n(MSG, change to tool T2 ball 1 mm 2-flute, D1 mm, set its length, then resume)\nM0\n"),
+    EXPECT_NE(text.find("M5\n(MSG, change to tool T2 ball 1 mm 2-flute, D1 mm, set its length, then resume)\nT2 M0\n"),
               std::string::npos)
         << text;
     EXPECT_TRUE(movesOfKind(text, Move::ToolChange).empty());
     EXPECT_EQ(movesOfKind(text, Move::Pause).size(), 3u);
+    // Read as a manual change (verification does): the T word's tool goes in at the pause.
+    InterpretParams manual;
+    manual.manualToolChangeAtPause = true;
+    const auto changes = interpret(parse(text, "t.nc"), manual);
+    int toolChanges = 0, last = 0;
+    for (const auto& m : changes.moves)
+        if (m.kind == Move::ToolChange) {
+            ++toolChanges;
+            last = m.tool;
+        }
+    EXPECT_EQ(toolChanges, 2);
+    EXPECT_EQ(last, 2);
     EXPECT_EQ(text.find(';'), std::string::npos); // comments in parentheses only
 }
 

@@ -414,3 +414,17 @@ TEST(GrblStreamer, StopAfterAnErrorResetsTheControllerAndSendsNothingMore)
     EXPECT_NE(rig.streamer.stats().message.find("Stopped by the user"), std::string::npos);
     EXPECT_THROW(rig.streamer.resumeAfterError(), fresa::core::UsageError);
 }
+
+TEST(GrblStreamer, IsProgramPauseFindsM0AndM1Only)
+{
+    EXPECT_TRUE(isProgramPause("M0"));
+    EXPECT_TRUE(isProgramPause("M00"));
+    EXPECT_TRUE(isProgramPause("G0Z5M0"));
+    EXPECT_TRUE(isProgramPause("T3M0")); // a manual tool change as the GRBL posts write it
+    EXPECT_TRUE(isProgramPause("M1"));
+    EXPECT_FALSE(isProgramPause("M3S1000"));
+    EXPECT_FALSE(isProgramPause("M30"));
+    EXPECT_FALSE(isProgramPause("M10"));
+    EXPECT_FALSE(isProgramPause("G1X10"));
+    EXPECT_FALSE(isProgramPause("M0.5"));
+}

@@ -12,7 +12,7 @@ G17 G90 G91.1 G94
 (Roughing)
 M5
 (MSG, change to tool T1 flat 3 mm 2-flute, D3 mm, set its length, then resume)
-M0
+T1 M0
 S18000 M3
 G4 P2
 G0 X0 Y0 Z40
@@ -26,7 +26,7 @@ G3 X10 Y5 I0 J-10
 G0 Z40
 M5
 (MSG, change to tool T2 ball 1 mm 2-flute, D1 mm, set its length, then resume)
-M0
+T2 M0
 S20000 M3
 G0 X15 Y0
 G0 Z2

@@ -135,6 +135,10 @@ struct InterpretParams {
     /// Skip blocks starting with '/' (the operator's block delete switch). Off by default, as
     /// in LinuxCNC's user interfaces: deletable blocks run.
     bool skipDeletedBlocks = false;
+    /// A program pause (M0, M1) after a T word that no M6 followed is a manual tool change:
+    /// the selected tool goes into the spindle (a ToolChange event, then the Pause). Posts for
+    /// controllers without M6 write "T<n> M0" (post.hpp); verification sets this.
+    bool manualToolChangeAtPause = false;
     /// When set, the interpretation starts from this state (to chain the programs of one
     /// job); `workOffsets` and `startPosition` above are then ignored. `ended` is cleared.
     std::optional<MachineState> initialState;

@@ -92,6 +92,11 @@ std::string cleanGcodeLine(std::string_view raw);
 /// core::InputError(name, line, fault) for the faults cleanGcodeLine rejects.
 std::vector<StreamLine> prepareProgram(std::string_view text, const std::string& name = "program");
 
+/// True when a cleaned line (cleanGcodeLine) holds M0 or M1 (also written M00, M01): a
+/// program pause, where GRBL holds until cycle start (a manual tool change in Fresa's
+/// programs for controllers without M6, "T<n>M0").
+bool isProgramPause(std::string_view cleanedLine);
+
 /// True when a cleaned line must be sent in send-response mode: every '$' command except
 /// "$J=" jogs (settings, $$, $#, $G, $I, $N, $C, $X, $H, $RST=, $SLP, ...) and the blocks
 /// that write EEPROM (G10 L2/L20, G28.1, G30.1).
