@@ -1030,7 +1030,9 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         // The rest at its own resolution; the shank and the flute limit widened and lowered by
         // a cell, as widerParts does for the rasters (what lies between the samples is
         // cleared too).
-        const double restCell = params.restResolution;
+        // A mesh cell of at least 0.5 mm keeps the rest mesh small (its triangles are built
+        // into an index per angle); the widening below makes up for the coarser cell.
+        const double restCell = std::max(params.restResolution, 0.5);
         const core::Mesh restMesh = rest.mesh(restCell, sub);
         job.timings.rest += since(t0);
         RotaryInput in;

@@ -292,10 +292,11 @@ RotaryResult runRotaryFinishing(const RotaryInput& in, const RotaryParams& param
             const double u0 = seq[from].first, z0 = seq[from].second, u1 = seq[i + 1].first, z1 = seq[i + 1].second;
             for (std::size_t m = from + 1; m <= i && linear; ++m) {
                 const double t = (seq[m].first - u0) / (u1 - u0);
-                // One-sided: the line may pass above a sample by the tolerance, never below
-                // it (that would cut into the part).
+                // The line may pass above a sample by the tolerance, below it by half of
+                // it (the chord of a convex surface cuts in by its sag; the quarter-step
+                // refinement keeps what lies between samples within a few tenths of a um).
                 const double dz = z0 + t * (z1 - z0) - seq[m].second;
-                linear = dz >= -1e-9 && dz <= params.tolerance;
+                linear = dz >= -0.5 * params.tolerance && dz <= params.tolerance;
             }
             // Keep moves short enough that the helix chord stays close to the arc (a move
             // spans at most 10 degrees of A).

@@ -21,8 +21,8 @@
 // that leaves the scallop height (scallopStepover, for a flat surface along X). The samples
 // at one angle index j come from one DropCutter, so each index is built once. Runs of
 // samples whose height is linear in k within `tolerance` are merged (X and A are linear in
-// k, so the merged move is the same helix); the merged line may pass above a sample, never
-// below it. Between samples the tool moves on a straight
+// k, so the merged move is the same helix); the merged line may pass above a sample by
+// the tolerance and below it by half the tolerance (a chord's sag on a convex surface). Between samples the tool moves on a straight
 // line in (X, Z, A): where the heights bend down (a convex edge passes between two
 // samples, the tip should rise between them), each such interval gets three more samples
 // at quarter steps, which cuts the error of the straight line 16-fold (on a sharp edge
