@@ -3,9 +3,19 @@
 // job.json; determinism; LinuxCNC's rs274 accepts the .ngc programs; bad inputs.
 #include "test_support.hpp"
 
+#include "fresa/machine/grbl_streamer.hpp"
+#include "fresa/machine/job_log.hpp"
+#include "fresa/machine/pty_transport.hpp"
+#include "fresa/machine/resume.hpp"
+#include "fresa/machine/sim_server.hpp"
+#include "fresa/machine/tcp_transport.hpp"
+
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
+#include <functional>
+#include <memory>
 #include <regex>
 #include <unistd.h>
 
@@ -131,3 +141,137 @@ TEST(CliJob, BadInputs)
 }
 
 } // namespace
+
+// Issue 6's "done when": the programs of a real job (grblHAL post) stream to the simulated
+// controller with no line lost under each fault: a pulled cable (then resume from the job
+// log), error:N (then continue), an alarm (then unlock and resume), slow acknowledgements
+// and garbage on the line. The M0 tool-change pauses are answered as an operator would.
+namespace {
+
+using namespace std::chrono_literals;
+namespace m = fresa::machine;
+
+/// Streams `lines`, continuing at every controller hold (M0); returns the end state.
+m::StreamState streamAnsweringPauses(m::GrblStreamer& s, const std::vector<m::StreamLine>& lines,
+                                     const std::function<void()>& during = {})
+{
+    s.startJob(lines);
+    const auto deadline = std::chrono::steady_clock::now() + 120s;
+    while (s.poll() && std::chrono::steady_clock::now() < deadline) {
+        if (s.heldByController()) s.resume();
+        if (during) during();
+    }
+    return s.state();
+}
+
+std::vector<std::string> jobLines(const std::vector<std::string>& received, std::size_t from = 0)
+{
+    std::vector<std::string> out;
+    for (std::size_t i = from; i < received.size(); ++i)
+        if (received[i].empty() || received[i][0] != '$') out.push_back(received[i]);
+    return out;
+}
+
+std::vector<std::string> texts(const std::vector<m::StreamLine>& l, std::size_t from = 0)
+{
+    std::vector<std::string> t;
+    for (std::size_t i = from; i < l.size(); ++i) t.push_back(l[i].text);
+    return t;
+}
+
+} // namespace
+
+TEST(CliJob, GrblHalJobProgramsStreamWithoutLossUnderEveryFault)
+{
+    TempDir tmp;
+    const RunResult r = run("job " + q(planDir()) + " --post grblhal -o " + q(tmp / "g") + kFastJob);
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    const auto progs = programs(tmp / "g", "nc");
+    ASSERT_GE(progs.size(), 5u);
+    for (std::size_t p = 0; p < 5; ++p) {
+        SCOPED_TRACE(progs[p].filename().string());
+        const std::string text = slurp(progs[p]);
+        const auto job = m::prepareProgram(text, progs[p].string());
+        m::SimServerOptions o;
+        o.link = p % 2 == 0 ? m::SimServerOptions::Link::Pty : m::SimServerOptions::Link::Tcp;
+        o.controller.grblHal = true;
+        o.controller.rxBufferSize = 1024;
+        o.controller.plannerBlocks = 35;
+        o.controller.maxLineLength = 256;
+        o.controller.speedup = 1e6;
+        const std::size_t mid = job.size() / 2;
+        if (p == 0) o.controller.disconnectAfterLines = static_cast<int>(mid);
+        if (p == 1) o.controller.errorOnLine = static_cast<int>(mid);
+        if (p == 3) o.controller.maxLinesPerRead = 1;
+        if (p == 4) o.controller.garbageEvery = 5;
+        m::SimServer server(o);
+        const auto open = [&] {
+            return o.link == m::SimServerOptions::Link::Tcp
+                       ? std::unique_ptr<m::Transport>(std::make_unique<m::TcpTransport>("127.0.0.1", server.tcpPort()))
+                       : std::unique_ptr<m::Transport>(std::make_unique<m::PtyTransport>(server.ptyPath()));
+        };
+        auto link = open();
+        m::StreamerParams sp;
+        auto streamer = std::make_unique<m::GrblStreamer>(*link, sp);
+        ASSERT_TRUE(streamer->awaitWelcome(3s));
+        streamer->identify(3s);
+        if (p == 0) {
+            // The cable comes out halfway; the log says where to resume.
+            const std::string logPath = (tmp / "p0.joblog").string();
+            {
+                m::JobLog log(logPath);
+                streamer->setLogCallback([&](const m::LogEvent& e) { log.record(e); });
+                EXPECT_THROW(streamAnsweringPauses(*streamer, job), m::DisconnectedError);
+            }
+            const auto first = jobLines(server.receivedLines());
+            const auto summary = m::readJobLog(logPath);
+            streamer.reset();
+            link.reset();
+            server.replug();
+            const std::size_t mark = server.receivedLines().size();
+            const m::ResumePlan plan = m::planResume(text, progs[p].string(), summary.lastAcknowledgedSourceLine + 1);
+            link = open();
+            streamer = std::make_unique<m::GrblStreamer>(*link, sp);
+            ASSERT_TRUE(streamer->awaitWelcome(3s));
+            (void)streamer->runCommand("$X", 3s);
+            ASSERT_EQ(streamAnsweringPauses(*streamer, plan.lines), m::StreamState::Finished);
+            EXPECT_TRUE(jobLines(server.receivedLines(), mark) == texts(plan.lines));
+            const std::vector<std::string> all = texts(job);
+            ASSERT_LE(first.size(), all.size());
+            EXPECT_TRUE(std::equal(first.begin(), first.end(), all.begin()));
+            const auto k = static_cast<std::size_t>(
+                std::find_if(job.begin(), job.end(), [&](const m::StreamLine& l) { return l.sourceLine == plan.resumeLine; }) -
+                job.begin());
+            EXPECT_LE(k, first.size()) << "a gap between the sessions";
+        } else if (p == 1) {
+            ASSERT_EQ(streamAnsweringPauses(*streamer, job), m::StreamState::Error);
+            streamer->resumeAfterError();
+            const auto deadline = std::chrono::steady_clock::now() + 120s;
+            while (streamer->poll() && std::chrono::steady_clock::now() < deadline)
+                if (streamer->heldByController()) streamer->resume();
+            EXPECT_EQ(streamer->state(), m::StreamState::Finished) << streamer->stats().message;
+            EXPECT_TRUE(jobLines(server.receivedLines()) == texts(job));
+        } else if (p == 2) {
+            bool fired = false;
+            const auto state = streamAnsweringPauses(*streamer, job, [&] {
+                if (!fired && streamer->stats().acknowledged > mid) {
+                    server.injectAlarm(1);
+                    fired = true;
+                }
+            });
+            ASSERT_EQ(state, m::StreamState::Alarm);
+            const std::int64_t lastAck = streamer->stats().lastAcknowledgedSourceLine;
+            streamer->sendRealtime(m::Realtime::SoftReset);
+            ASSERT_TRUE(streamer->awaitWelcome(3s));
+            (void)streamer->runCommand("$X", 3s);
+            const std::size_t mark = server.receivedLines().size();
+            const m::ResumePlan plan = m::planResume(text, progs[p].string(), lastAck + 1);
+            ASSERT_EQ(streamAnsweringPauses(*streamer, plan.lines), m::StreamState::Finished);
+            EXPECT_TRUE(jobLines(server.receivedLines(), mark) == texts(plan.lines));
+        } else {
+            ASSERT_EQ(streamAnsweringPauses(*streamer, job), m::StreamState::Finished) << streamer->stats().message;
+            EXPECT_TRUE(jobLines(server.receivedLines()) == texts(job));
+        }
+        EXPECT_EQ(server.overflowBytes(), 0u);
+    }
+}
