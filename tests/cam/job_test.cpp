@@ -15,6 +15,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -443,6 +446,68 @@ TEST(Job, RotaryFinishingSpiralsOverTheSidesWithInverseTimeFeeds)
     }
     EXPECT_GT(turning, 100);
     EXPECT_GT(lastA, 360.0 * 10); // many turns, one way
+}
+
+} // namespace
+} // namespace fresa::cam
+
+namespace fresa::cam {
+namespace {
+
+// Byte comparison with tests/cam/golden/<name>; FRESA_UPDATE_GOLDEN=1 rewrites it instead.
+void expectGoldenJobFile(const std::filesystem::path& name, const std::string& text)
+{
+    const std::filesystem::path file = test::sourceDir() / "tests" / "cam" / "golden" / name;
+    const char* update = std::getenv("FRESA_UPDATE_GOLDEN");
+    if (update && std::string(update) == "1") {
+        std::filesystem::create_directories(file.parent_path());
+        std::ofstream(file, std::ios::binary) << text;
+        return;
+    }
+    ASSERT_TRUE(std::filesystem::exists(file)) << file << " is missing: run with FRESA_UPDATE_GOLDEN=1";
+    std::ifstream in(file, std::ios::binary);
+    const std::string expected((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (expected == text) return;
+    std::size_t at = 0;
+    while (at < expected.size() && at < text.size() && expected[at] == text[at]) ++at;
+    ADD_FAILURE() << name << " differs from the golden file at line "
+                  << std::count(text.begin(), text.begin() + static_cast<long>(at), '\n') + 1
+                  << " (rerun with FRESA_UPDATE_GOLDEN=1 when the change is intended)";
+}
+
+TEST(Job, GoldenProgramsOfTheBoxInEveryDialect)
+{
+    // The whole job of the box, coarse so the files stay small, in every dialect: any change
+    // to planning, toolpaths or posts shows here byte for byte.
+    Fixture f;
+    JobParams p;
+    p.gridCell = 0.75;
+    p.restResolution = 0.75;
+    p.finishing.scallop = 0.3;
+    p.finishing.sampleStep = 0.5;
+    p.roughing.stepdown = 3.0;
+    p.libraryCutting = false;
+    core::NullProgress np;
+    const Job job = runJob(boxPlan(), p, f.machine, f.tools, np);
+    ASSERT_FALSE(job.setups.empty());
+    const std::pair<gcode::Dialect, const char*> dialects[] = {
+        {gcode::Dialect::Uccnc, "tap"}, {gcode::Dialect::GrblHal, "nc"}, {gcode::Dialect::Grbl, "nc"},
+        {gcode::Dialect::LinuxCnc, "ngc"}};
+    std::size_t bytes = 0;
+    for (const auto& [dialect, ext] : dialects) {
+        gcode::PostOptions o = postOptionsFor(f.machine, dialect);
+        for (std::size_t i = 0; i < job.setups.size(); ++i) {
+            const auto& s = job.setups[i];
+            if (dialect == gcode::Dialect::Grbl && s.kind == fresa::cam::Setup::Kind::Side) continue; // 3 axes
+            char stem[64];
+            std::snprintf(stem, sizeof stem, "%02zu-%s.%s", i + 1, s.name.c_str(), ext);
+            o.programName = stem;
+            const std::string text = gcode::post(s.program, dialect, o);
+            bytes += text.size();
+            expectGoldenJobFile(std::filesystem::path("box-" + std::string(gcode::dialectName(dialect))) / stem, text);
+        }
+    }
+    EXPECT_LT(bytes, 3u << 20); // keep the golden files small
 }
 
 } // namespace
