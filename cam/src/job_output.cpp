@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <regex>
 #include <set>
 
@@ -105,14 +106,26 @@ std::string svgOf(const Setup& s, double stockLength, double stockRadius)
                 pen = false;
                 continue;
             }
+            // Moves that turn A (rotary finishing) are drawn where they touch the part as it
+            // stands at A = 0, seen from above: the half facing up; the far half is hidden.
+            core::Vec3 at = m.to;
+            if (std::isfinite(m.a)) {
+                const double t = -m.a * std::numbers::pi / 180.0;
+                at = {m.to.x(), std::cos(t) * m.to.y() - std::sin(t) * m.to.z(),
+                      std::sin(t) * m.to.y() + std::cos(t) * m.to.z()};
+                if (at.z() < 0) {
+                    pen = false;
+                    continue;
+                }
+            }
             const bool last = i + 1 == moves.size() || moves[i + 1].kind == MoveKind::Rapid;
-            if (pen && !last && std::hypot(m.to.x() - lx, m.to.y() - ly) < minStep) continue;
+            if (pen && !last && std::hypot(at.x() - lx, at.y() - ly) < minStep) continue;
             d += pen ? 'L' : 'M';
-            d += X(m.to.x());
+            d += X(at.x());
             d += ' ';
-            d += Y(m.to.y());
-            lx = m.to.x();
-            ly = m.to.y();
+            d += Y(at.y());
+            lx = at.x();
+            ly = at.y();
             pen = true;
         }
         out += "<path d=\"" + d + "\" fill=\"none\" stroke=\"" + colours[k % 4] +
