@@ -14,6 +14,7 @@
 #include "fresa/machine/pty_transport.hpp"
 #include "fresa/machine/resume.hpp"
 #include "fresa/machine/sim_server.hpp"
+#include "fresa/machine/stream_program.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -226,25 +227,6 @@ std::string positionText(const m::MachineStatus& st)
     return out;
 }
 
-/// "(MSG, ...)" comment text before source line `line` (the message of an M0 pause).
-std::string pauseMessage(const std::string& text, std::int64_t line)
-{
-    std::string msg;
-    std::int64_t n = 0;
-    std::size_t pos = 0;
-    while (pos <= text.size() && n < line) {
-        const std::size_t end = std::min(text.find('\n', pos), text.size());
-        ++n;
-        const std::string l = text.substr(pos, end - pos);
-        if (const auto k = l.find("(MSG,"); k != std::string::npos) {
-            const auto close = l.find(')', k);
-            msg = l.substr(k + 5, close == std::string::npos ? std::string::npos : close - k - 5);
-            while (!msg.empty() && msg.front() == ' ') msg.erase(msg.begin());
-        }
-        pos = end + 1;
-    }
-    return msg;
-}
 
 /// `controllerDecides`: for a $C check, the program errors Fresa's interpreter finds are
 /// only warnings; the controller's check is the authority on what it accepts.
@@ -254,25 +236,9 @@ SendFile loadSendFile(const std::string& path, const m::MachineProfile& profile,
     f.path = path;
     f.text = readFile(path);
     // Programs written for another controller are refused before anything is sent.
-    for (const char* other : {"(Fresa G-code for UCCNC", "(Fresa G-code for LinuxCNC"})
-        if (f.text.find(other) != std::string::npos && f.text.find(other) < 400)
-            throw core::InputError(path, std::string("this program was written for ") +
-                                             (std::string(other).find("UCCNC") != std::string::npos ? "UCCNC"
-                                                                                                     : "LinuxCNC") +
-                                             "; make the job for a GRBL controller (fresa job ... --post grblhal) "
-                                             "or load it in that controller's own software");
-    f.lines = m::prepareProgram(f.text, path);
-    if (f.lines.empty()) throw core::InputError(path, "no G-code lines to send");
-    std::size_t pos = 0;
-    while (pos < f.text.size() && f.header.size() < 40) {
-        const std::size_t end = std::min(f.text.find('\n', pos), f.text.size());
-        std::string l = f.text.substr(pos, end - pos);
-        if (!l.empty() && l.back() == '\r') l.pop_back();
-        pos = end + 1;
-        if (l.empty() || l == "%") continue;
-        if (l.front() != '(') break;
-        f.header.push_back(l);
-    }
+    m::StreamProgram sp = m::readStreamProgram(f.text, path);
+    f.lines = std::move(sp.lines);
+    f.header = std::move(sp.header);
     f.moves = gcode::interpret(gcode::parse(f.text, path), {});
     if (controllerDecides) {
         for (const auto& e : f.moves.errors)
@@ -427,7 +393,7 @@ int runSend(const std::vector<std::string>& words, const GuiLauncher&)
                         for (const auto& l : f.lines)
                             if (l.sourceLine <= st.lastAcknowledgedSourceLine && m::isProgramPause(l.text))
                                 m0 = l.sourceLine;
-                        const std::string msg = pauseMessage(f.text, m0);
+                        const std::string msg = m::pauseMessage(f.text, m0);
                         std::fprintf(stderr, "\nprogram paused (M0, line %lld)%s%s\n", static_cast<long long>(m0),
                                      msg.empty() ? "" : ": ", msg.c_str());
                         if (askOperator("continue " + f.path + "?"))

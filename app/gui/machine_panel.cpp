@@ -8,6 +8,7 @@
 #include "fresa/machine/grbl_codes.hpp"
 #include "fresa/machine/resume.hpp"
 #include "fresa/machine/serial_ports.hpp"
+#include "fresa/machine/stream_program.hpp"
 
 #include <QButtonGroup>
 #include <QCheckBox>
@@ -870,26 +871,6 @@ void MachinePanel::jogRelease()
 
 namespace {
 
-/// The "(MSG, ...)" comment text at or before source line `line` (the message of an M0
-/// program pause): the last one seen from the start of the program.
-QString pauseMessage(const std::string& text, std::int64_t line)
-{
-    std::string msg;
-    std::int64_t n = 0;
-    std::size_t pos = 0;
-    while (pos <= text.size() && n < line) {
-        const std::size_t end = std::min(text.find('\n', pos), text.size());
-        ++n;
-        const std::string l = text.substr(pos, end - pos);
-        if (const auto k = l.find("(MSG,"); k != std::string::npos) {
-            const auto close = l.find(')', k);
-            msg = l.substr(k + 5, close == std::string::npos ? std::string::npos : close - k - 5);
-            while (!msg.empty() && msg.front() == ' ') msg.erase(msg.begin());
-        }
-        pos = end + 1;
-    }
-    return QString::fromStdString(msg);
-}
 
 /// "1 h 02 min", "3 min 05 s", "45 s"; "—" when unknown (< 0).
 QString formatEta(double seconds)
@@ -928,27 +909,9 @@ MachinePanel::Program MachinePanel::loadProgram(const QString& name, const QStri
     const std::string where = (path.isEmpty() ? name : path).toStdString();
     // Programs written for another controller are refused before anything is sent (as
     // `fresa send`).
-    for (const char* other : {"(Fresa G-code for UCCNC", "(Fresa G-code for LinuxCNC"}) {
-        const std::size_t at = p.text.find(other);
-        if (at != std::string::npos && at < 400)
-            throw core::InputError(where, std::string("this program was written for ") +
-                                              (std::string_view(other).find("UCCNC") != std::string_view::npos
-                                                   ? "UCCNC"
-                                                   : "LinuxCNC") +
-                                              "; export the job with a GRBL post (grblhal) to stream it from here");
-    }
-    p.lines = m::prepareProgram(p.text, where);
-    if (p.lines.empty()) throw core::InputError(where, "no G-code lines to send");
-    std::size_t pos = 0;
-    while (pos < p.text.size() && p.header.size() < 40) {
-        const std::size_t end = std::min(p.text.find('\n', pos), p.text.size());
-        std::string l = p.text.substr(pos, end - pos);
-        if (!l.empty() && l.back() == '\r') l.pop_back();
-        pos = end + 1;
-        if (l.empty() || l == "%") continue;
-        if (l.front() != '(') break;
-        p.header << QString::fromStdString(l);
-    }
+    m::StreamProgram sp = m::readStreamProgram(p.text, where);
+    p.lines = std::move(sp.lines);
+    for (const auto& h : sp.header) p.header << QString::fromStdString(h);
     p.moves = gcode::interpret(gcode::parse(p.text, where), {});
     return p;
 }
@@ -1388,7 +1351,7 @@ void MachinePanel::onControllerHeld(qint64 line)
 {
     if (!jobRunning_ || prompt_ != Prompt::None) return;
     const std::size_t k = stepIndex_ < steps_.size() ? steps_[stepIndex_].program : 0;
-    const QString msg = line > 0 && k < job_.size() ? pauseMessage(job_[k].text, line) : QString();
+    const QString msg = line > 0 && k < job_.size() ? QString::fromStdString(m::pauseMessage(job_[k].text, line)) : QString();
     prompt_ = Prompt::Pause;
     pendingPrompt_ = line > 0 ? tr("Program paused at line %1%2. Change the tool, then Continue.")
                                     .arg(line)

@@ -3,6 +3,7 @@
 // so the resumed run ends where the whole run ends; the cases that cannot be resumed say why.
 #include "fresa/machine/resume.hpp"
 #include "fresa/machine/sim_grbl.hpp"
+#include "fresa/machine/stream_program.hpp"
 
 #include <gtest/gtest.h>
 
@@ -180,4 +181,23 @@ TEST(Resume, AnAbsoluteMoveAfterG53MakesThePositionKnownAgain)
     const ResumePlan plan = planResume(text, "g53.nc", 5);
     EXPECT_NEAR(plan.workPosition.x, 1.0, 1e-12);
     EXPECT_NEAR(plan.workPosition.z, -1.0, 1e-12);
+}
+
+TEST(StreamProgram, HeaderPauseMessagesAndOtherControllersPrograms)
+{
+    const std::string text = "%\n(Program: 01-side.nc)\n(Clamp the stock)\nG21\n(MSG, change to tool T1)\nT1 M0\n"
+                             "G0 Z5\n(MSG, change to tool T3 ball)\nT3 M0\nM30\n";
+    const StreamProgram p = readStreamProgram(text, "p.nc");
+    EXPECT_EQ(p.header, (std::vector<std::string>{"(Program: 01-side.nc)", "(Clamp the stock)"}));
+    EXPECT_EQ(p.lines.front().text, "G21");
+    EXPECT_EQ(pauseMessage(text, 6), "change to tool T1");
+    EXPECT_EQ(pauseMessage(text, 9), "change to tool T3 ball");
+    EXPECT_EQ(pauseMessage(text, 3), "");
+    try {
+        (void)readStreamProgram("(Program: a.tap)\n(Fresa G-code for UCCNC, mm and degrees)\nG21\n", "a.tap");
+        ADD_FAILURE() << "a UCCNC program was accepted";
+    } catch (const core::InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("--post grblhal"), std::string::npos) << e.what();
+    }
+    EXPECT_THROW((void)readStreamProgram("(only comments)\n", "c.nc"), core::InputError);
 }
