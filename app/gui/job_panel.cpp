@@ -139,7 +139,7 @@ JobPanel::JobPanel(const std::filesystem::path& resources, QWidget* parent)
             formLayout->addWidget(box);
             currentGroup = group;
         }
-        editors_.push_back(addParamEditor(info, form, rows));
+        editors_.add(info, form, rows);
     }
     formLayout->addStretch(1);
     auto* scroll = new QScrollArea(this);
@@ -244,44 +244,26 @@ JobPanel::JobPanel(const std::filesystem::path& resources, QWidget* parent)
     setState(false, false, false, false);
 }
 
-QWidget* JobPanel::editor(const std::string& name) const
-{
-    for (const Editor& e : editors_)
-        if (e.info.name == name) return e.widget;
-    return nullptr;
-}
+QWidget* JobPanel::editor(const std::string& name) const { return editors_.widget(name); }
 
-
-std::map<std::string, std::string> JobPanel::values() const
-{
-    std::map<std::string, std::string> out;
-    for (const Editor& e : editors_) out[e.info.name] = paramEditorText(e);
-    return out;
-}
+std::map<std::string, std::string> JobPanel::values() const { return editors_.values(); }
 
 cam::JobParams JobPanel::params() const
 {
     cam::JobParams p;
-    for (const Editor& e : editors_) cam::setJobParameter(p, e.info.name, paramEditorText(e));
+    editors_.forEach([&](const std::string& name, const std::string& text) { cam::setJobParameter(p, name, text); });
     return p;
 }
 
 bool JobPanel::setValue(const std::string& name, const std::string& text)
 {
-    for (const Editor& e : editors_) {
-        if (e.info.name != name) continue;
+    return editors_.set(name, text, [](const std::string& n, const std::string& t) {
         cam::JobParams check;
-        cam::setJobParameter(check, name, text);  // throws UsageError naming the range
-        setParamEditorText(e, text);
-        return true;
-    }
-    return false;
+        cam::setJobParameter(check, n, t); // throws UsageError naming the range
+    });
 }
 
-void JobPanel::resetToDefaults()
-{
-    for (const Editor& e : editors_) setParamEditorText(e, e.info.defaultText);
-}
+void JobPanel::resetToDefaults() { editors_.resetToDefaults(); }
 
 std::string JobPanel::machineName() const
 {

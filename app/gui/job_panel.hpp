@@ -93,12 +93,11 @@ Q_SIGNALS:
     void setupSelected(int index);
 
 private:
-    using Editor = ParamEditor;
     void showOperations(int setup);
 
     std::filesystem::path resources_;
     std::vector<core::ParamInfo> infos_;
-    std::vector<Editor> editors_;
+    ParamEditors editors_;
     QComboBox* machine_;
     QComboBox* post_;
     QPushButton* runButton_;

@@ -157,4 +157,44 @@ std::string paramEditorText(const ParamEditor& editor)
     return {};
 }
 
+void ParamEditors::add(const core::ParamInfo& info, QWidget* parent, QFormLayout* rows)
+{
+    editors_.push_back(addParamEditor(info, parent, rows));
+}
+
+QWidget* ParamEditors::widget(const std::string& name) const
+{
+    for (const ParamEditor& e : editors_)
+        if (e.info.name == name) return e.widget;
+    return nullptr;
+}
+
+std::map<std::string, std::string> ParamEditors::values() const
+{
+    std::map<std::string, std::string> out;
+    for (const ParamEditor& e : editors_) out[e.info.name] = paramEditorText(e);
+    return out;
+}
+
+void ParamEditors::forEach(const std::function<void(const std::string&, const std::string&)>& f) const
+{
+    for (const ParamEditor& e : editors_) f(e.info.name, paramEditorText(e));
+}
+
+bool ParamEditors::set(const std::string& name, const std::string& text, const Check& check)
+{
+    for (const ParamEditor& e : editors_) {
+        if (e.info.name != name) continue;
+        check(name, text);
+        setParamEditorText(e, text);
+        return true;
+    }
+    return false;
+}
+
+void ParamEditors::resetToDefaults()
+{
+    for (const ParamEditor& e : editors_) setParamEditorText(e, e.info.defaultText);
+}
+
 } // namespace fresa::app

@@ -10,7 +10,10 @@
 
 #include <QString>
 
+#include <functional>
+#include <map>
 #include <string>
+#include <vector>
 
 class QFormLayout;
 class QWidget;
@@ -32,6 +35,32 @@ void setParamEditorText(const ParamEditor& editor, const std::string& text);
 
 /// The editor's value as C-locale text.
 std::string paramEditorText(const ParamEditor& editor);
+
+/// The editors of one panel, in declaration order, and what the panels do with all of them.
+class ParamEditors {
+public:
+    /// Checks that `text` is a valid value of parameter `name` (throws core::UsageError
+    /// naming the range otherwise), e.g. by setting it on a scratch parameter struct.
+    using Check = std::function<void(const std::string& name, const std::string& text)>;
+
+    /// addParamEditor, kept here.
+    void add(const core::ParamInfo& info, QWidget* parent, QFormLayout* rows);
+    std::size_t size() const { return editors_.size(); }
+    /// The editor widget of parameter `name`, nullptr when there is none.
+    QWidget* widget(const std::string& name) const;
+    /// name -> value text (C locale), every editor.
+    std::map<std::string, std::string> values() const;
+    /// Calls f(name, value text) for every editor in declaration order.
+    void forEach(const std::function<void(const std::string&, const std::string&)>& f) const;
+    /// Shows `text` in the editor of `name` after `check` accepted it; false when no
+    /// editor has that name.
+    bool set(const std::string& name, const std::string& text, const Check& check);
+    /// Every editor back to its declared default.
+    void resetToDefaults();
+
+private:
+    std::vector<ParamEditor> editors_;
+};
 
 /// "grid-cell" -> "Grid cell".
 QString parameterLabel(const std::string& name);

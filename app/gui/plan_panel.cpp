@@ -102,7 +102,7 @@ PlanPanel::PlanPanel(QWidget* parent)
             formLayout->addWidget(group);
             currentStep = step;
         }
-        editors_.push_back(addParamEditor(info, form, rows));
+        editors_.add(info, form, rows);
     }
     formLayout->addStretch(1);
     auto* scroll = new QScrollArea(this);
@@ -191,44 +191,26 @@ PlanPanel::PlanPanel(QWidget* parent)
     setState(false, false);
 }
 
-QWidget* PlanPanel::editor(const std::string& name) const
-{
-    for (const Editor& e : editors_)
-        if (e.info.name == name) return e.widget;
-    return nullptr;
-}
+QWidget* PlanPanel::editor(const std::string& name) const { return editors_.widget(name); }
 
-
-std::map<std::string, std::string> PlanPanel::values() const
-{
-    std::map<std::string, std::string> out;
-    for (const Editor& e : editors_) out[e.info.name] = paramEditorText(e);
-    return out;
-}
+std::map<std::string, std::string> PlanPanel::values() const { return editors_.values(); }
 
 cam::PlanParams PlanPanel::params() const
 {
     cam::PlanParams p;
-    for (const Editor& e : editors_) cam::setPlanParameter(p, e.info.name, paramEditorText(e));
+    editors_.forEach([&](const std::string& name, const std::string& text) { cam::setPlanParameter(p, name, text); });
     return p;
 }
 
 bool PlanPanel::setValue(const std::string& name, const std::string& text)
 {
-    for (const Editor& e : editors_) {
-        if (e.info.name != name) continue;
+    return editors_.set(name, text, [](const std::string& n, const std::string& t) {
         cam::PlanParams check;
-        cam::setPlanParameter(check, name, text);  // throws UsageError naming the range
-        setParamEditorText(e, text);
-        return true;
-    }
-    return false;
+        cam::setPlanParameter(check, n, t); // throws UsageError naming the range
+    });
 }
 
-void PlanPanel::resetToDefaults()
-{
-    for (const Editor& e : editors_) setParamEditorText(e, e.info.defaultText);
-}
+void PlanPanel::resetToDefaults() { editors_.resetToDefaults(); }
 
 void PlanPanel::setState(bool hasModel, bool running)
 {

@@ -65,10 +65,9 @@ Q_SIGNALS:
     void colouringChanged(bool saliency);
 
 private:
-    using Editor = ParamEditor;
 
     std::vector<core::ParamInfo> infos_;
-    std::vector<Editor> editors_;
+    ParamEditors editors_;
     QPushButton* planButton_;
     QPushButton* resetButton_;
     QRadioButton* segmentationView_;
