@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "gui/check_panel.hpp"
+#include "gui/swatch.hpp"
 
 #include "gui/highlight_colors.hpp"
 #include "gui/text_format.hpp"
@@ -21,18 +22,6 @@ namespace {
 
 QColor qcolour(Colour c) { return QColor(c.r, c.g, c.b); }
 
-/// A small filled square: the same colour as the problem's highlight in the view.
-QIcon swatch(Colour c)
-{
-    QPixmap pixmap(14, 14);
-    pixmap.fill(Qt::transparent);
-    QPainter painter(&pixmap);
-    painter.setRenderHint(QPainter::Antialiasing);
-    painter.setPen(QColor(60, 60, 60));
-    painter.setBrush(qcolour(c));
-    painter.drawRoundedRect(QRectF(1.5, 1.5, 11, 11), 2, 2);
-    return QIcon(pixmap);
-}
 
 QString qs(const std::string& s) { return QString::fromStdString(s); }
 
@@ -73,7 +62,7 @@ void addProblem(QTreeWidgetItem* parent, const QString& name, std::size_t n, Sev
 {
     auto* item = addRow(parent, name, n == 0 ? QStringLiteral("none") : qs(count(n)),
                         n == 0 ? Severity::Ok : whenPresent, tip);
-    if (highlight != nullptr) item->setIcon(0, swatch(*highlight));
+    if (highlight != nullptr) item->setIcon(0, swatchIcon(*highlight));
 }
 
 QString legendHtml()

@@ -3,6 +3,7 @@
 
 #include "gui/job_worker.hpp"
 #include "gui/param_editors.hpp"
+#include "gui/swatch.hpp"
 #include "gui/text_format.hpp"
 
 #include "fresa/core/error.hpp"
@@ -53,24 +54,10 @@ std::map<std::string, QString> groupOfParameter()
     add(cam::jobParamTable().infos(), QObject::tr("Job"));
     add(cam::roughingParamTable().infos(), QObject::tr("Roughing"));
     add(cam::finishingParamTable().infos(), QObject::tr("Finishing"));
+    add(cam::rotaryParamTable().infos(), QObject::tr("Rotary finishing"));
     return group;
 }
 
-
-
-
-
-QIcon swatch(core::Rgba c)
-{
-    QPixmap pixmap(14, 14);
-    pixmap.fill(Qt::transparent);
-    QPainter painter(&pixmap);
-    painter.setRenderHint(QPainter::Antialiasing);
-    painter.setPen(QColor(60, 60, 60));
-    painter.setBrush(QColor(c.r, c.g, c.b));
-    painter.drawRoundedRect(QRectF(1.5, 1.5, 11, 11), 2, 2);
-    return QIcon(pixmap);
-}
 
 
 /// "1 h 05 min", "12.5 min", "40 s".
@@ -124,23 +111,7 @@ JobPanel::JobPanel(const std::filesystem::path& resources, QWidget* parent)
     auto* form = new QWidget;
     auto* formLayout = new QVBoxLayout(form);
     formLayout->setContentsMargins(4, 4, 4, 4);
-    const auto groups = groupOfParameter();
-    QString currentGroup;
-    QFormLayout* rows = nullptr;
-    for (const core::ParamInfo& info : infos_) {
-        const auto found = groups.find(info.name);
-        const QString group = found != groups.end() ? found->second : tr("Other");
-        if (rows == nullptr || group != currentGroup) {
-            auto* box = new QGroupBox(group, form);
-            rows = new QFormLayout(box);
-            rows->setFieldGrowthPolicy(QFormLayout::AllNonFixedFieldsGrow);
-            rows->setContentsMargins(6, 4, 6, 4);
-            rows->setVerticalSpacing(3);
-            formLayout->addWidget(box);
-            currentGroup = group;
-        }
-        editors_.add(info, form, rows);
-    }
+    editors_.addGrouped(infos_, groupOfParameter(), form, formLayout);
     formLayout->addStretch(1);
     auto* scroll = new QScrollArea(this);
     scroll->setWidget(form);
@@ -400,7 +371,7 @@ void JobPanel::showOperations(int setup)
         auto* item = new QTreeWidgetItem(operations_, {qs(op.name), QStringLiteral("T%1").arg(op.tool.id),
                                                        QStringLiteral("%1").arg(qs(fixed(op.feed, 0))),
                                                        QStringLiteral("%1 m").arg(qs(fixed(cut / 1000.0, 2)))});
-        item->setIcon(0, swatch(operationColour(i)));
+        item->setIcon(0, swatchIcon(operationColour(i)));
         QString tip = QStringLiteral("<b>%1</b><br>T%2 %3<br>%4 rev/min, feed %5 mm/min, plunge %6 mm/min<br>"
                                      "stepover %7 mm; %8 moves; cut %9 mm, link %10 mm, rapid %11 mm")
                           .arg(qs(op.name).toHtmlEscaped())

@@ -8,10 +8,12 @@
 #include <QComboBox>
 #include <QDoubleSpinBox>
 #include <QFormLayout>
+#include <QGroupBox>
 #include <QLabel>
 #include <QLineEdit>
 #include <QLocale>
 #include <QSpinBox>
+#include <QVBoxLayout>
 
 #include <algorithm>
 #include <climits>
@@ -160,6 +162,27 @@ std::string paramEditorText(const ParamEditor& editor)
 void ParamEditors::add(const core::ParamInfo& info, QWidget* parent, QFormLayout* rows)
 {
     editors_.push_back(addParamEditor(info, parent, rows));
+}
+
+void ParamEditors::addGrouped(const std::vector<core::ParamInfo>& infos, const std::map<std::string, QString>& groupOf,
+                              QWidget* parent, QVBoxLayout* layout)
+{
+    QString current;
+    QFormLayout* rows = nullptr;
+    for (const core::ParamInfo& info : infos) {
+        const auto found = groupOf.find(info.name);
+        const QString title = found != groupOf.end() ? found->second : QObject::tr("Other");
+        if (rows == nullptr || title != current) {
+            auto* box = new QGroupBox(title, parent);
+            rows = new QFormLayout(box);
+            rows->setFieldGrowthPolicy(QFormLayout::AllNonFixedFieldsGrow);
+            rows->setContentsMargins(6, 4, 6, 4);
+            rows->setVerticalSpacing(3);
+            layout->addWidget(box);
+            current = title;
+        }
+        add(info, parent, rows);
+    }
 }
 
 QWidget* ParamEditors::widget(const std::string& name) const

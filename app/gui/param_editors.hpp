@@ -16,6 +16,7 @@
 #include <vector>
 
 class QFormLayout;
+class QVBoxLayout;
 class QWidget;
 
 namespace fresa::app {
@@ -45,6 +46,11 @@ public:
 
     /// addParamEditor, kept here.
     void add(const core::ParamInfo& info, QWidget* parent, QFormLayout* rows);
+    /// One editor per parameter of `infos`, in order, in titled group boxes added to
+    /// `layout` (children of `parent`): a new box whenever groupOf[name] changes; names it
+    /// does not list go to "Other".
+    void addGrouped(const std::vector<core::ParamInfo>& infos, const std::map<std::string, QString>& groupOf,
+                    QWidget* parent, QVBoxLayout* layout);
     std::size_t size() const { return editors_.size(); }
     /// The editor widget of parameter `name`, nullptr when there is none.
     QWidget* widget(const std::string& name) const;

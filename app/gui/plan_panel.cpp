@@ -3,6 +3,7 @@
 
 #include "gui/plan_worker.hpp"
 #include "gui/param_editors.hpp"
+#include "gui/swatch.hpp"
 #include "gui/text_format.hpp"
 
 #include "fresa/core/error.hpp"
@@ -58,22 +59,6 @@ std::map<std::string, QString> stepOfParameter()
 
 
 
-
-/// Pretty row label from the flag name: "stock-diameter" -> "Stock diameter".
-
-QIcon swatch(core::Rgba c)
-{
-    QPixmap pixmap(14, 14);
-    pixmap.fill(Qt::transparent);
-    QPainter painter(&pixmap);
-    painter.setRenderHint(QPainter::Antialiasing);
-    painter.setPen(QColor(60, 60, 60));
-    painter.setBrush(QColor(c.r, c.g, c.b));
-    painter.drawRoundedRect(QRectF(1.5, 1.5, 11, 11), 2, 2);
-    return QIcon(pixmap);
-}
-
-
 } // namespace
 
 PlanPanel::PlanPanel(QWidget* parent)
@@ -87,23 +72,7 @@ PlanPanel::PlanPanel(QWidget* parent)
     auto* form = new QWidget;
     auto* formLayout = new QVBoxLayout(form);
     formLayout->setContentsMargins(4, 4, 4, 4);
-    const auto steps = stepOfParameter();
-    QString currentStep;
-    QFormLayout* rows = nullptr;
-    for (const core::ParamInfo& info : infos_) {
-        const auto found = steps.find(info.name);
-        const QString step = found != steps.end() ? found->second : tr("Other");
-        if (rows == nullptr || step != currentStep) {
-            auto* group = new QGroupBox(step, form);
-            rows = new QFormLayout(group);
-            rows->setFieldGrowthPolicy(QFormLayout::AllNonFixedFieldsGrow);
-            rows->setContentsMargins(6, 4, 6, 4);
-            rows->setVerticalSpacing(3);
-            formLayout->addWidget(group);
-            currentStep = step;
-        }
-        editors_.add(info, form, rows);
-    }
+    editors_.addGrouped(infos_, stepOfParameter(), form, formLayout);
     formLayout->addStretch(1);
     auto* scroll = new QScrollArea(this);
     scroll->setWidget(form);
@@ -249,7 +218,7 @@ void PlanPanel::showOutcome(const PlanOutcome& outcome)
             name = QStringLiteral("A = %1°").arg(qs(fixed(chart.angleDeg, 1)));
         }
         auto* item = new QTreeWidgetItem(legend_, {name, qs(fixed(chart.area, 1)), qs(count(chart.faces.size()))});
-        item->setIcon(0, swatch(cam::chartColor(chart.id)));
+        item->setIcon(0, swatchIcon(cam::chartColor(chart.id)));
         item->setTextAlignment(1, Qt::AlignRight | Qt::AlignVCenter);
         item->setTextAlignment(2, Qt::AlignRight | Qt::AlignVCenter);
         item->setData(0, Qt::UserRole, chart.id);
