@@ -621,6 +621,27 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         o.stepover = ctx.roughing.stepover * rough.diameter;
         return o;
     };
+    // Z-level roughing of `ri` (its stock top and floor set) with the roughing tool, into
+    // [from, 0.5] of `sub`; its warnings go to the operation's notes and to `warnings`.
+    auto roughIn = [&](RoughingInput& ri, double clearanceZ, core::Progress& sub, double from, std::string name,
+                       std::vector<std::string>& warnings) {
+        ri.toolDiameter = rough.diameter;
+        ri.clearanceZ = clearanceZ;
+        // Z-level clearing engages one stepdown of the flutes (stepdown <= flute length is
+        // checked above) and clears each level before the next, so what limits the depth is
+        // the shank and holder: the floor keeps them off the target and the slabs
+        // (toolParts); the material they meet otherwise is checked after (holderCheck).
+        ri.fluteLength = 4 * ctx.Rs + ctx.L;
+        RoughingResult rr;
+        {
+            core::SubProgress rsub(sub, from, 0.5);
+            rr = runRoughing(ri, ctx.roughing, rsub);
+        }
+        Operation o = roughingOp(std::move(name), std::move(rr.path));
+        o.notes = rr.warnings;
+        for (const auto& w : rr.warnings) warnings.push_back(w);
+        return o;
+    };
     auto finishingOp = [&](std::string name, FinishingResult result) {
         Operation o;
         o.name = std::move(name);
@@ -940,22 +961,8 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         ri.stockTop = top;
         ri.floor = HeightGrid{0.0, -halfW, cell, sideNx, sideNy, roughFloor(*sideData[k].dc, 0.0, -halfW, sideNx, sideNy)};
         holderAwareFloor(ri.floor, top, rough, ctx.roughing.stepdown);
-        ri.toolDiameter = rough.diameter;
-        ri.clearanceZ = clearZ;
-        // Z-level clearing engages one stepdown of the flutes (stepdown <= flute length is
-        // checked above) and clears each level before the next, so what limits the depth is
-        // the shank and holder: the floor keeps them off the target and the slabs
-        // (toolParts); the material they meet otherwise is checked after (holderCheck).
-        ri.fluteLength = 4 * ctx.Rs + ctx.L;
-        RoughingResult rr;
-        {
-            core::SubProgress rsub(sub, 0.05, 0.5);
-            rr = runRoughing(ri, ctx.roughing, rsub);
-        }
-        Operation ro = roughingOp("roughing", std::move(rr.path));
-        ro.notes = rr.warnings;
+        Operation ro = roughIn(ri, clearZ, sub, 0.05, "roughing", s.warnings);
         ro.stockBefore = top;
-        for (const auto& w : rr.warnings) s.warnings.push_back(w);
         job.timings.roughing += since(t0);
 
         // Simulate the roughing on the rest stock (the next setups start from it).
@@ -1154,16 +1161,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         ri.stockTop = HeightGrid{-halfW, -halfW, cell, endN, endN, std::vector<double>(low.size(), 0.0)};
         ri.floor = HeightGrid{-halfW, -halfW, cell, endN, endN, roughFloor(dc, -halfW, -halfW, endN, endN)};
         for (double& z : ri.floor.z) z = std::min(z, 0.0);
-        ri.toolDiameter = rough.diameter;
-        ri.clearanceZ = params.clearance;
-        ri.fluteLength = 4 * ctx.Rs + ctx.L;
-        RoughingResult rr;
-        {
-            core::SubProgress rsub(sub, 0.0, 0.5);
-            rr = runRoughing(ri, ctx.roughing, rsub);
-        }
-        for (const auto& w : rr.warnings) m.warnings.push_back(w);
-        Operation ro = roughingOp("roughing the pocket", std::move(rr.path));
+        Operation ro = roughIn(ri, params.clearance, sub, 0.0, "roughing the pocket", m.warnings);
         ro.stockBefore = ri.stockTop;
         // Finishing where the pocket is.
         std::vector<std::uint32_t> faces;
@@ -1260,16 +1258,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
             // slab (and 1 mm more), not the whole length of the part.
             for (double& z : ri.floor.z) z = std::max(z, -(slabLen + 1.0));
             holderAwareFloor(ri.floor, top, rough, ctx.roughing.stepdown);
-            ri.toolDiameter = rough.diameter;
-            ri.clearanceZ = params.clearance;
-            ri.fluteLength = 4 * ctx.Rs + ctx.L;
-            RoughingResult rr;
-            {
-                core::SubProgress rsub(sub, 0.05, 0.5);
-                rr = runRoughing(ri, ctx.roughing, rsub);
-            }
-            for (const auto& w : rr.warnings) s.warnings.push_back(w);
-            Operation ro = roughingOp("roughing", std::move(rr.path));
+            Operation ro = roughIn(ri, params.clearance, sub, 0.05, "roughing", s.warnings);
             ro.stockBefore = top;
             job.timings.roughing += since(t0);
 
