@@ -1,6 +1,11 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "gui/background_jobs.hpp"
 
+#include "fresa/core/error.hpp"
+#include "fresa/core/progress.hpp"
+
+#include <new>
+
 #include <utility>
 
 namespace fresa::app {
@@ -53,6 +58,23 @@ bool BackgroundJobs::finish(std::uint64_t id)
     active_ = 0;
     currentProgress_.reset();
     return true;
+}
+
+JobEnd runGuarded(const std::function<void()>& body, const QString& outOfMemory, const QString& otherPrefix)
+{
+    JobEnd end;
+    try {
+        body();
+    } catch (const core::Cancelled&) {
+        end.cancelled = true;
+    } catch (const core::Error& e) {
+        end.error = QString::fromStdString(e.what());
+    } catch (const std::bad_alloc&) {
+        end.error = outOfMemory;
+    } catch (const std::exception& e) {
+        end.error = otherPrefix + QString::fromStdString(e.what());
+    }
+    return end;
 }
 
 } // namespace fresa::app

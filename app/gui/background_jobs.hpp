@@ -1,4 +1,4 @@
-// Fresa — the worker-thread bookkeeping shared by MeshLoader and PlanWorker (PrusaSlicer's
+// Fresa — the worker-thread bookkeeping shared by MeshLoader, PlanWorker and JobWorker (PrusaSlicer's
 // Job split, see ../shared/docs/ARCHITECTURE.md rule 5): one std::thread per request, each
 // with its own QtProgress; a new request cancels the previous one, and the result of any
 // request but the newest is stale and must be dropped on the UI thread.
@@ -6,6 +6,9 @@
 #pragma once
 
 #include "gui/progress_widget.hpp"
+
+#include <QMetaObject>
+#include <QString>
 
 #include <atomic>
 #include <cstdint>
@@ -58,5 +61,36 @@ private:
     std::uint64_t generation_ = 0;  ///< id of the newest request; older results are stale
     std::uint64_t active_ = 0;      ///< generation still running, 0 when idle
 };
+
+/// How a job's work ended, as its owner reports it.
+struct JobEnd {
+    bool cancelled = false; ///< core::Cancelled was thrown (the user pressed Cancel)
+    QString error;          ///< empty: success
+};
+
+/// Runs `body` on the worker thread and turns what it throws into a JobEnd: core::Cancelled
+/// -> cancelled; core::Error -> its message (it names the file, line or parameter);
+/// std::bad_alloc -> `outOfMemory`; any other std::exception -> `otherPrefix` + its what().
+JobEnd runGuarded(const std::function<void()>& body, const QString& outOfMemory, const QString& otherPrefix);
+
+/// Posts a job's end to the owner's (UI) thread: dropped when the request is stale or the
+/// owner is gone; else the owner emits cancelled(), failed(error) or finished(outcome).
+template <class Owner, class Outcome>
+void postJobEnd(Owner* owner, BackgroundJobs& jobs, std::uint64_t generation, std::shared_ptr<Outcome> outcome,
+                JobEnd end)
+{
+    QMetaObject::invokeMethod(
+        owner,
+        [owner, &jobs, outcome = std::move(outcome), end = std::move(end), generation] {
+            if (!jobs.finish(generation)) return; // superseded or invalidated
+            if (end.cancelled)
+                Q_EMIT owner->cancelled();
+            else if (!end.error.isEmpty())
+                Q_EMIT owner->failed(end.error);
+            else
+                Q_EMIT owner->finished(outcome);
+        },
+        Qt::QueuedConnection);
+}
 
 } // namespace fresa::app

@@ -30,41 +30,25 @@ std::shared_ptr<QtProgress> JobWorker::run(std::shared_ptr<const PlanOutcome> pl
         outcome->request = request;
         outcome->planId = planId;
         outcome->planOutcome = plan;
-        QString error;
-        bool wasCancelled = false;
         const auto start = std::chrono::steady_clock::now();
-        try {
-            outcome->source.file = modelFile;
-            try {
-                outcome->source.sha256 = core::sha256File(modelFile);
-            } catch (const core::InputError&) {
-                // The model file went away since it was opened: the job is still right for
-                // the model in memory; job.json just cannot name its hash.
-            }
-            progress.report(0.0, "preparing the job");
-            outcome->plan = cam::jobPlanFrom(plan->plan, plan->params, outcome->source);
-            outcome->job = cam::runJob(outcome->plan, request.params, request.machine, request.tools, progress);
-        } catch (const core::Cancelled&) {
-            wasCancelled = true;
-        } catch (const core::Error& e) {
-            error = QString::fromStdString(e.what());
-        } catch (const std::bad_alloc&) {
-            error = QStringLiteral("not enough memory for this job; try a coarser grid cell or rest resolution");
-        } catch (const std::exception& e) {
-            error = QStringLiteral("making the toolpaths failed: %1").arg(QString::fromStdString(e.what()));
-        }
+        const JobEnd end = runGuarded(
+            [&] {
+                outcome->source.file = modelFile;
+                try {
+                    outcome->source.sha256 = core::sha256File(modelFile);
+                } catch (const core::InputError&) {
+                    // The model file went away since it was opened: the job is still right for
+                    // the model in memory; job.json just cannot name its hash.
+                }
+                progress.report(0.0, "preparing the job");
+                outcome->plan = cam::jobPlanFrom(plan->plan, plan->params, outcome->source);
+                outcome->job = cam::runJob(outcome->plan, request.params, request.machine, request.tools, progress);
+            },
+            QStringLiteral("not enough memory for this job; try a coarser grid cell or rest resolution"),
+            QStringLiteral("making the toolpaths failed: "));
         outcome->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
-        // Runs on the UI thread; dropped by Qt if the worker is gone by then.
-        QMetaObject::invokeMethod(
-            this,
-            [this, outcome, error, wasCancelled, generation] {
-                if (!jobs_.finish(generation)) return;  // superseded or invalidated
-                if (wasCancelled) Q_EMIT cancelled();
-                else if (!error.isEmpty()) Q_EMIT failed(error);
-                else Q_EMIT finished(outcome);
-            },
-            Qt::QueuedConnection);
+        postJobEnd(this, jobs_, generation, outcome, end);
     });
 }
 

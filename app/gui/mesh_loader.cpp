@@ -25,33 +25,26 @@ std::shared_ptr<QtProgress> MeshLoader::load(const QString& path)
     return jobs_.start([this, file, path](QtProgress& progress, std::uint64_t generation) {
         auto model = std::make_shared<LoadedModel>();
         model->path = path;
-        QString error;
-        bool wasCancelled = false;
         const auto start = std::chrono::steady_clock::now();
-        try {
-            core::SubProgress reading(progress, 0.0, 0.3);
-            model->mesh = core::readMesh(file, {}, &reading);
-            core::SubProgress checking(progress, 0.3, 1.0);
-            model->report = core::checkMesh(model->mesh, {}, &checking);
-        } catch (const core::Cancelled&) {
-            wasCancelled = true;
-        } catch (const core::Error& e) {
-            error = QString::fromStdString(e.what());
-        } catch (const std::bad_alloc&) {
-            error = QString::fromStdString(file.string() + ": not enough memory to load this model");
-        } catch (const std::exception& e) {
+        const JobEnd end = runGuarded(
+            [&] {
+                core::SubProgress reading(progress, 0.0, 0.3);
+                model->mesh = core::readMesh(file, {}, &reading);
+                core::SubProgress checking(progress, 0.3, 1.0);
+                model->report = core::checkMesh(model->mesh, {}, &checking);
+            },
+            QString::fromStdString(file.string() + ": not enough memory to load this model"),
             // Not a Fresa error: still name the file so the user knows what failed.
-            error = QString::fromStdString(file.string() + ": " + e.what());
-        }
+            QString::fromStdString(file.string() + ": "));
         model->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
         // Runs on the UI thread; dropped by Qt if the loader is gone by then.
         QMetaObject::invokeMethod(
             this,
-            [this, model, error, wasCancelled, generation] {
-                if (!jobs_.finish(generation)) return;  // superseded by a newer request
-                if (wasCancelled) Q_EMIT cancelled(model->path);
-                else if (!error.isEmpty()) Q_EMIT failed(model->path, error);
+            [this, model, end, generation] {
+                if (!jobs_.finish(generation)) return; // superseded by a newer request
+                if (end.cancelled) Q_EMIT cancelled(model->path);
+                else if (!end.error.isEmpty()) Q_EMIT failed(model->path, end.error);
                 else Q_EMIT loaded(model);
             },
             Qt::QueuedConnection);

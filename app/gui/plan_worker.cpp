@@ -26,34 +26,18 @@ std::shared_ptr<QtProgress> PlanWorker::run(std::shared_ptr<const core::Mesh> mo
         auto outcome = std::make_shared<PlanOutcome>();
         outcome->params = params;
         outcome->modelId = modelId;
-        QString error;
-        bool wasCancelled = false;
         const auto start = std::chrono::steady_clock::now();
-        try {
-            outcome->plan = cam::runPlan(*model, params, progress);
-            outcome->segmentation = cam::segmentationMesh(outcome->plan);
-        } catch (const core::Cancelled&) {
-            wasCancelled = true;
-        } catch (const core::Error& e) {
-            error = QString::fromStdString(e.what());
-        } catch (const std::bad_alloc&) {
-            error = QStringLiteral("not enough memory to plan this model; try fewer axis candidates or side "
-                                   "directions, or a simpler model");
-        } catch (const std::exception& e) {
-            error = QStringLiteral("planning failed: %1").arg(QString::fromStdString(e.what()));
-        }
+        const JobEnd end = runGuarded(
+            [&] {
+                outcome->plan = cam::runPlan(*model, params, progress);
+                outcome->segmentation = cam::segmentationMesh(outcome->plan);
+            },
+            QStringLiteral("not enough memory to plan this model; try fewer axis candidates or side "
+                           "directions, or a simpler model"),
+            QStringLiteral("planning failed: "));
         outcome->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
-        // Runs on the UI thread; dropped by Qt if the worker is gone by then.
-        QMetaObject::invokeMethod(
-            this,
-            [this, outcome, error, wasCancelled, generation] {
-                if (!jobs_.finish(generation)) return;  // superseded or invalidated
-                if (wasCancelled) Q_EMIT cancelled();
-                else if (!error.isEmpty()) Q_EMIT failed(error);
-                else Q_EMIT finished(outcome);
-            },
-            Qt::QueuedConnection);
+        postJobEnd(this, jobs_, generation, outcome, end);
     });
 }
 
