@@ -23,7 +23,7 @@ struct GuiParams {
 const core::ParamTable<GuiParams>& guiTable()
 {
     static const core::ParamTable<GuiParams> t{
-        {"open", &GuiParams::open, "model file to open"},
+        {"open", &GuiParams::open, "model file (STL, OBJ, PLY, OFF, 3MF) or project (.fresa) to open"},
         {"screenshot", &GuiParams::screenshot, "render the window to this PNG file and exit"},
         {"size", &GuiParams::size, "window size in pixels, WIDTHxHEIGHT"},
         {"workspace", &GuiParams::workspace, "workspace to show", {"", "model", "plan", "toolpaths", "machine"}},

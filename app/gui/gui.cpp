@@ -50,17 +50,22 @@ std::string writePngAtomically(const QImage& image, const std::string& path)
     return {};
 }
 
+bool isProject(const GuiOptions& options);
+
 /// Checks the scripted-mode options and applies them to the (shown) window: the plan
 /// overrides to the Plan panel, then the workspace. Returns "" or the error to print.
 std::string applyOptions(MainWindow& window, const GuiOptions& options)
 {
     MainWindow::Workspace workspace = options.runPlan ? MainWindow::Workspace::Plan : MainWindow::Workspace::Model;
-    if (options.workspace == "model") workspace = MainWindow::Workspace::Model;
-    else if (options.workspace == "plan") workspace = MainWindow::Workspace::Plan;
-    else if (options.workspace == "toolpaths") workspace = MainWindow::Workspace::Toolpaths;
-    else if (options.workspace == "machine") workspace = MainWindow::Workspace::Machine;
-    else if (!options.workspace.empty())
-        return "--workspace: '" + options.workspace + "' is not one of model, plan, toolpaths, machine";
+    if (const auto named = MainWindow::workspaceFromName(options.workspace)) workspace = *named;
+    else if (!options.workspace.empty()) {
+        std::string names;
+        for (int i = 0; i < MainWindow::workspaceCount; ++i)
+            names += std::string(i > 0 ? ", " : "") + MainWindow::workspaceName(static_cast<MainWindow::Workspace>(i));
+        return "--workspace: '" + options.workspace + "' is not one of " + names;
+    }
+    if (isProject(options) && (options.runPlan || !options.planOverrides.empty() || !options.jobOverrides.empty()))
+        return "--run, --plan-set and --job-set take a model; a project brings its own parameters and results";
     if (options.runPlan && options.openFile.empty()) return "--run needs a model to open (--open FILE)";
     if (options.setup < 0) return "--setup: expected a setup number from 1";
     if (options.setup > 0 && !(options.runPlan && workspace == MainWindow::Workspace::Toolpaths))
@@ -84,6 +89,11 @@ std::string applyOptions(MainWindow& window, const GuiOptions& options)
     window.setWorkspace(workspace);
     if (options.machineSim) window.machinePanel()->connectSimulator();
     return {};
+}
+
+bool isProject(const GuiOptions& options)
+{
+    return QFileInfo(QString::fromStdString(options.openFile)).suffix().toLower() == QLatin1String("fresa");
 }
 
 bool runsToolpaths(const GuiOptions& options)
@@ -141,15 +151,22 @@ int runScreenshot(QApplication& app, const GuiOptions& options)
             app.exit(1);
         });
     }
+    // A project restores its own plan and toolpaths: the screenshot waits for that.
+    QObject::connect(&window, &MainWindow::projectRestored, &window, [&](bool, const QString& notes) {
+        if (!notes.isEmpty()) std::fprintf(stderr, "fresa: %s\n", notes.toStdString().c_str());
+        capture();
+    });
     QObject::connect(&window, &MainWindow::modelShown, &window, [&](const QString&) {
+        if (isProject(options)) return;
         if (runsToolpaths(options)) window.startJob();
         else if (options.runPlan) window.startPlan();
         else capture();
     });
     QObject::connect(&window, &MainWindow::planShown, &window, [&] {
-        if (!runsToolpaths(options)) capture();
+        if (!runsToolpaths(options) && !isProject(options)) capture();
     });
     QObject::connect(&window, &MainWindow::jobShown, &window, [&] {
+        if (isProject(options)) return;
         if (options.setup > 0 && !window.jobPanel()->selectSetup(options.setup - 1)) {
             std::fprintf(stderr, "fresa: --setup %d: the job has %d setups\n", options.setup,
                          window.jobPanel()->setupCount());

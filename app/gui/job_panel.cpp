@@ -236,6 +236,47 @@ bool JobPanel::setValue(const std::string& name, const std::string& text)
 
 void JobPanel::resetToDefaults() { editors_.resetToDefaults(); }
 
+void JobPanel::watch(ParamEdited onEdited)
+{
+    onEdited_ = onEdited;
+    editors_.watch(std::move(onEdited));
+    shownMachine_ = machineName();
+    shownPost_ = post_->currentData().toString().toStdString();
+    const auto report = [this](const char* name, std::string& shown, const std::string& now) {
+        if (now == shown) return;
+        ParamChange change{name, shown, now};
+        shown = now;
+        if (!quiet_ && onEdited_) onEdited_({change});
+    };
+    connect(machine_, qOverload<int>(&QComboBox::currentIndexChanged), this,
+            [this, report](int) { report("machine", shownMachine_, machineName()); });
+    connect(post_, qOverload<int>(&QComboBox::currentIndexChanged), this,
+            [this, report](int) { report("post", shownPost_, post_->currentData().toString().toStdString()); });
+}
+
+bool JobPanel::setQuietly(const std::string& name, const std::string& text)
+{
+    struct Quiet {
+        bool& flag;
+        explicit Quiet(bool& f) : flag(f) { flag = true; }
+        ~Quiet() { flag = false; }
+    } quiet(quiet_);
+    if (name == "machine") {
+        const bool found = setMachine(text);
+        shownMachine_ = machineName();
+        return found;
+    }
+    if (name == "post") {
+        setPost(text);
+        shownPost_ = post_->currentData().toString().toStdString();
+        return true;
+    }
+    if (editors_.widget(name) == nullptr) return false;
+    cam::JobParams check;
+    cam::setJobParameter(check, name, text);  // throws UsageError naming the range
+    return editors_.setQuietly(name, text);
+}
+
 std::string JobPanel::machineName() const
 {
     return machine_->isEnabled() ? machine_->currentText().toStdString() : std::string();

@@ -60,6 +60,13 @@ public:
     bool setValue(const std::string& name, const std::string& text);
     /// Every editor back to the declared default (ParamInfo::defaultText).
     void resetToDefaults();
+    /// Reports the user's changes of the parameters, of the machine (name "machine", the
+    /// profile name) and of the post (name "post", a dialect name or "" for the machine's
+    /// default): the undo history.
+    void watch(ParamEdited onEdited);
+    /// setValue, setMachine or setPost (by the names above) without reporting the change.
+    /// False for an unknown name or machine; core::UsageError for a bad value.
+    bool setQuietly(const std::string& name, const std::string& text);
 
     /// The chosen machine profile name ("" when there is none).
     std::string machineName() const;
@@ -96,6 +103,9 @@ private:
     void showOperations(int setup);
 
     std::filesystem::path resources_;
+    ParamEdited onEdited_;
+    std::string shownMachine_, shownPost_;  ///< last reported (watch)
+    bool quiet_ = false;
     std::vector<core::ParamInfo> infos_;
     ParamEditors editors_;
     QComboBox* machine_;

@@ -110,6 +110,8 @@ public:
     /// folder) in the Programs chooser and loads them all, in name order, as the job; ""
     /// clears it.
     void setJobFolder(const QString& dir);
+    /// The job folder the Start button sends ("" none).
+    QString jobFolder() const { return jobFolder_; }
     /// Job lines loaded, all programs (0 = none).
     std::size_t programLines() const;
     /// Programs in the job.

@@ -7,6 +7,7 @@
 #include "gui/job_panel.hpp"
 #include "gui/machine_panel.hpp"
 #include "gui/model_view.hpp"
+#include "gui/param_undo.hpp"
 #include "gui/plan_panel.hpp"
 #include "gui/progress_widget.hpp"
 #include "gui/text_format.hpp"
@@ -27,9 +28,14 @@
 #include <QPainter>
 #include <QSettings>
 #include <QStatusBar>
+#include <QToolBar>
+#include <QUndoStack>
 #include <QUrl>
 
+#include <unistd.h>
+
 #include "fresa/core/error.hpp"
+#include "fresa/core/hash.hpp"
 #include "fresa/machine/profile.hpp"
 #include "fresa/machine/tool_library.hpp"
 
@@ -45,7 +51,8 @@ QString firstDroppedMesh(const QMimeData* mime)
     for (const QUrl& url : mime->urls()) {
         if (!url.isLocalFile()) continue;
         const QString path = url.toLocalFile();
-        if (MainWindow::meshSuffixes().contains(QFileInfo(path).suffix().toLower())) return path;
+        const QString suffix = QFileInfo(path).suffix().toLower();
+        if (MainWindow::meshSuffixes().contains(suffix) || suffix == QLatin1String("fresa")) return path;
     }
     return {};
 }
@@ -61,7 +68,50 @@ std::filesystem::path findResources(std::string& error)
     }
 }
 
+constexpr int planPanelId = 1;
+constexpr int jobPanelId = 2;
+
+bool isProjectFile(const QString& path) { return QFileInfo(path).suffix().toLower() == QLatin1String("fresa"); }
+
+/// The fingerprint of a plan: the sha256 of its plan.json without the model's file name and
+/// hash (a project moves with its model; the content decides).
+std::string planFingerprint(const PlanOutcome& outcome)
+{
+    return core::sha256Hex(cam::planJson(outcome.plan, outcome.params, cam::PlanSource{}));
+}
+
+/// The same for a job: job.json without file names (programs, model, plan folder).
+std::string jobFingerprint(const JobOutcome& outcome)
+{
+    cam::JobPlan plan = outcome.plan;
+    plan.source.clear();
+    plan.sourceSha256.clear();
+    plan.planSha256.clear();
+    plan.planDir.clear();
+    return core::sha256Hex(cam::jobJson(outcome.job, plan, outcome.request.params, outcome.request.dialect, {}));
+}
+
 } // namespace
+
+const char* MainWindow::workspaceName(Workspace workspace)
+{
+    switch (workspace) {
+    case Workspace::Model: return "model";
+    case Workspace::Plan: return "plan";
+    case Workspace::Toolpaths: return "toolpaths";
+    case Workspace::Machine: return "machine";
+    }
+    return "model";
+}
+
+std::optional<MainWindow::Workspace> MainWindow::workspaceFromName(const std::string& name)
+{
+    for (int i = 0; i < workspaceCount; ++i) {
+        const auto w = static_cast<Workspace>(i);
+        if (name == workspaceName(w)) return w;
+    }
+    return std::nullopt;
+}
 
 const QStringList& MainWindow::meshSuffixes()
 {
@@ -75,9 +125,10 @@ MainWindow::MainWindow(bool interactive, QWidget* parent)
       dock_(new QDockWidget(tr("Mesh check"), this)), planPanel_(new PlanPanel(this)),
       planDock_(new QDockWidget(tr("Plan"), this)), jobPanel_(new JobPanel(findResources(resourcesError_), this)),
       jobDock_(new QDockWidget(tr("Toolpaths"), this)), machinePanel_(new MachinePanel(interactive, this)),
-      machineDock_(new QDockWidget(tr("Machine"), this)), progress_(new ProgressWidget(this)), statusFile_(new QLabel(this))
+      machineDock_(new QDockWidget(tr("Machine"), this)), progress_(new ProgressWidget(this)), statusFile_(new QLabel(this)),
+      undo_(new QUndoStack(this))
 {
-    setWindowTitle(QStringLiteral("Fresa"));
+    setWindowTitle(QStringLiteral("Fresa[*]"));
     setCentralWidget(view_);
     setAcceptDrops(true);
 
@@ -109,14 +160,27 @@ MainWindow::MainWindow(bool interactive, QWidget* parent)
     dock_->raise();
     // The raised dock is the workspace: its scene is the one the 3D view draws.
     connect(dock_, &QDockWidget::visibilityChanged, this, [this](bool visible) {
-        if (visible) view_->setScene(ModelView::Scene::Model);
+        if (!visible) return;
+        view_->setScene(ModelView::Scene::Model);
+        workspaceShown(Workspace::Model);
     });
     connect(planDock_, &QDockWidget::visibilityChanged, this, [this](bool visible) {
-        if (visible) view_->setScene(ModelView::Scene::Plan);
+        if (!visible) return;
+        view_->setScene(ModelView::Scene::Plan);
+        workspaceShown(Workspace::Plan);
     });
     connect(jobDock_, &QDockWidget::visibilityChanged, this, [this](bool visible) {
-        if (visible) view_->setScene(ModelView::Scene::Toolpaths);
+        if (!visible) return;
+        view_->setScene(ModelView::Scene::Toolpaths);
+        workspaceShown(Workspace::Toolpaths);
     });
+    connect(machineDock_, &QDockWidget::visibilityChanged, this, [this](bool visible) {
+        if (visible) workspaceShown(Workspace::Machine);
+    });
+    // Every parameter change is an undo step (merged while one value is typed or stepped).
+    planPanel_->watch([this](const std::vector<ParamChange>& changes) { pushEdit(planPanelId, changes); });
+    jobPanel_->watch([this](const std::vector<ParamChange>& changes) { pushEdit(jobPanelId, changes); });
+    connect(undo_, &QUndoStack::cleanChanged, this, &MainWindow::updateModified);
     connect(planPanel_, &PlanPanel::planRequested, this, &MainWindow::startPlan);
     connect(jobPanel_, &JobPanel::jobRequested, this, &MainWindow::startJob);
     connect(jobPanel_, &JobPanel::exportRequested, this, &MainWindow::showExportDialog);
@@ -161,9 +225,15 @@ void MainWindow::createActions()
     QMenu* file = menuBar()->addMenu(tr("&File"));
     QAction* open = file->addAction(tr("&Open…"), this, &MainWindow::showOpenDialog);
     open->setShortcut(QKeySequence::Open);
+    open->setStatusTip(tr("Open a mesh (STL, OBJ, PLY, OFF, 3MF) or a Fresa project (.fresa)"));
     recentMenu_ = file->addMenu(tr("Open &Recent"));
     connect(recentMenu_, &QMenu::aboutToShow, this, &MainWindow::rebuildRecentMenu);
     rebuildRecentMenu();
+    file->addSeparator();
+    QAction* save = file->addAction(tr("&Save Project"), this, &MainWindow::saveOrAsk);
+    save->setShortcut(QKeySequence::Save);
+    QAction* saveAs = file->addAction(tr("Save Project &As…"), this, &MainWindow::showSaveDialog);
+    saveAs->setShortcut(QKeySequence::SaveAs);
     file->addSeparator();
     exportAction_ = file->addAction(tr("&Export Job Folder…"), this, &MainWindow::showExportDialog);
     exportAction_->setShortcut(QKeySequence(QStringLiteral("Ctrl+Shift+E")));
@@ -171,6 +241,45 @@ void MainWindow::createActions()
     file->addSeparator();
     QAction* quit = file->addAction(tr("&Quit"), this, &QWidget::close);
     quit->setShortcut(QKeySequence::Quit);
+
+    QMenu* edit = menuBar()->addMenu(tr("&Edit"));
+    QAction* undoAction = undo_->createUndoAction(this, tr("&Undo"));
+    undoAction->setShortcut(QKeySequence::Undo);
+    QAction* redoAction = undo_->createRedoAction(this, tr("&Redo"));
+    redoAction->setShortcuts({QKeySequence::Redo, QKeySequence(QStringLiteral("Ctrl+Y"))});
+    edit->addAction(undoAction);
+    edit->addAction(redoAction);
+
+    // The mode bar: the workspaces in flow order, as Fusion 360's workspace switcher and
+    // PrusaSlicer's tabs; Alt+1..Alt+N.
+    modeBar_ = addToolBar(tr("Workspaces"));
+    modeBar_->setObjectName(QStringLiteral("workspaceBar"));
+    modeBar_->setMovable(false);
+    modeBar_->setToolButtonStyle(Qt::ToolButtonTextOnly);
+    auto* modes = new QActionGroup(this);
+    modes->setExclusive(true);
+    const char* const modeTitles[workspaceCount] = {"Model", "Plan", "Toolpaths", "Machine"};
+    const char* const modeTips[workspaceCount] = {
+        "Open a model, check it and see it in its stock",
+        "Choose the rotation axis, segment the model into charts and order the setups",
+        "Make the roughing, finishing and rotary toolpaths and export the job folder",
+        "Connect to the controller, jog, and stream the job"};
+    for (int i = 0; i < workspaceCount; ++i) {
+        if (i > 0) {
+            auto* arrow = new QLabel(QStringLiteral("›"), modeBar_);
+            arrow->setEnabled(false);
+            modeBar_->addWidget(arrow);
+        }
+        const auto w = static_cast<Workspace>(i);
+        QAction* a = modeBar_->addAction(tr(modeTitles[i]), this, [this, w] { setWorkspace(w); });
+        a->setCheckable(true);
+        a->setObjectName(QStringLiteral("workspace-%1").arg(QLatin1String(workspaceName(w))));
+        a->setShortcut(QKeySequence(QStringLiteral("Alt+%1").arg(i + 1)));
+        a->setToolTip(tr("%1 (Alt+%2): %3").arg(tr(modeTitles[i])).arg(i + 1).arg(tr(modeTips[i])));
+        modes->addAction(a);
+        modeActions_[static_cast<std::size_t>(i)] = a;
+    }
+    modeActions_[0]->setChecked(true);
 
     QMenu* view = menuBar()->addMenu(tr("&View"));
     QAction* fit = view->addAction(tr("&Fit"), view_, &ModelView::fit);
@@ -235,8 +344,10 @@ void MainWindow::showOpenDialog()
     QSettings settings;
     const QString dir = settings.value(QStringLiteral("lastDirectory")).toString();
     // Upper-case variants too: file dialogs match patterns case-sensitively on Linux.
-    const QString filter = tr("Meshes (*.stl *.obj *.ply *.off *.3mf *.STL *.OBJ *.PLY *.OFF *.3MF);;All files (*)");
-    const QString path = QFileDialog::getOpenFileName(this, tr("Open mesh"), dir, filter);
+    const QString filter = tr("Meshes and projects (*.stl *.obj *.ply *.off *.3mf *.fresa *.STL *.OBJ *.PLY *.OFF *.3MF *.FRESA);;"
+                              "Meshes (*.stl *.obj *.ply *.off *.3mf *.STL *.OBJ *.PLY *.OFF *.3MF);;"
+                              "Fresa projects (*.fresa);;All files (*)");
+    const QString path = QFileDialog::getOpenFileName(this, tr("Open mesh or project"), dir, filter);
     if (path.isEmpty()) return;
     settings.setValue(QStringLiteral("lastDirectory"), QFileInfo(path).absolutePath());
     openFile(path);
@@ -244,7 +355,16 @@ void MainWindow::showOpenDialog()
 
 void MainWindow::openFile(const QString& path)
 {
-    const QString absolute = QFileInfo(path).absoluteFilePath();
+    if (isProjectFile(path)) {
+        openProject(path);
+        return;
+    }
+    restore_.reset();  // a mesh opened by hand ends any project restore in progress
+    loadModel(QFileInfo(path).absoluteFilePath());
+}
+
+void MainWindow::loadModel(const QString& absolute)
+{
     // A plan still running is for the model about to be replaced: stop it now (the plan
     // on screen stays until the new model arrives).
     if (planWorker_.busy()) {
@@ -276,14 +396,23 @@ void MainWindow::onLoaded(const std::shared_ptr<LoadedModel>& model)
                              .arg(name, QString::fromStdString(count(model->mesh.faceCount())),
                                   QString::fromStdString(count(model->mesh.vertexCount()))));
     statusFile_->setToolTip(model->path);
-    setWindowTitle(tr("%1 — Fresa").arg(name));
-    if (interactive_) addRecent(model->path);
+    if (!restore_) {
+        // A new model starts a new project: its parameters' history belongs to the old one.
+        projectFile_.clear();
+        undo_->clear();
+        resultsChanged_ = false;
+        undo_->setClean();
+    }
+    updateModified();
+    if (interactive_ && !restore_) addRecent(model->path);
     Q_EMIT modelShown(model->path);
+    if (restore_) continueRestore();
 }
 
 void MainWindow::onFailed(const QString& path, const QString& message)
 {
     progress_->finish();
+    if (restore_) finishRestore(tr("the model %1 cannot be opened: %2").arg(path, message));
     statusBar()->showMessage(tr("Could not open %1").arg(QFileInfo(path).fileName()), 8000);
     if (interactive_) QMessageBox::critical(this, tr("Cannot open model"), message);
     Q_EMIT openFailed(path, message);
@@ -292,6 +421,7 @@ void MainWindow::onFailed(const QString& path, const QString& message)
 void MainWindow::onCancelled(const QString& path)
 {
     progress_->finish();
+    if (restore_) finishRestore(tr("loading the model was cancelled"));
     statusBar()->showMessage(tr("Loading %1 cancelled").arg(QFileInfo(path).fileName()), 5000);
 }
 
@@ -303,6 +433,7 @@ void MainWindow::setWorkspace(Workspace workspace)
                                                             : dock_;
     dock->show();
     dock->raise();
+    workspaceShown(workspace);
     if (workspace == Workspace::Machine) {
         // The Machine panel is taller and wider than the others: DRO, jog pad, job, console.
         resizeDocks({machineDock_}, {440}, Qt::Horizontal);
@@ -336,10 +467,16 @@ void MainWindow::startPlan()
         Q_EMIT planFailed(message);
         return;
     }
+    startPlanWith(params);
+}
+
+void MainWindow::startPlanWith(const cam::PlanParams& params, const QString& label)
+{
+    if (!model_ || loader_.busy() || planWorker_.busy()) return;
     // Aliasing pointer: the worker keeps the loaded model alive, not a copy of its mesh.
     std::shared_ptr<const core::Mesh> mesh(model_, &model_->mesh);
     auto progress = planWorker_.run(std::move(mesh), modelId_, params);
-    progress_->track(std::move(progress), tr("Planning %1").arg(QFileInfo(model_->path).fileName()));
+    progress_->track(std::move(progress), label.isEmpty() ? tr("Planning %1").arg(QFileInfo(model_->path).fileName()) : label);
     planPanel_->setState(true, true);
     updateJobPanel();
     statusBar()->clearMessage();
@@ -362,7 +499,32 @@ void MainWindow::onPlanFinished(const std::shared_ptr<PlanOutcome>& outcome)
     planPanel_->showOutcome(*outcome);
     statusBar()->showMessage(tr("Planned: %n chart(s)", nullptr, static_cast<int>(outcome->plan.segmentation.charts.size())),
                              8000);
+    resultsChanged_ = true;
+    updateModified();
     Q_EMIT planShown();
+    if (restore_) {
+        if (!restore_->project.planFingerprint.empty() && planFingerprint(*outcome) != restore_->project.planFingerprint) {
+            restore_->same = false;
+            restore_->notes << tr("the recomputed plan differs from the saved one (another Fresa version or model?)");
+        }
+        if (!restore_->project.hasJob) {
+            finishRestore();
+            return;
+        }
+        JobRequest request;
+        std::optional<gcode::Dialect> post;
+        try {
+            if (!restore_->project.resultPost.empty()) post = gcode::parseDialect(restore_->project.resultPost);
+        } catch (const core::Error& e) {
+            finishRestore(QString::fromStdString(e.what()));
+            return;
+        }
+        if (!makeJobRequest(request, restore_->project.resultMachine, post, &restore_->project.resultJobParameters)) return;
+        auto progress = jobWorker_.run(plan_, model_->path.toStdString(), planId_, request);
+        progress_->track(std::move(progress), tr("Restoring the toolpaths of %1").arg(QFileInfo(restore_->file).fileName()));
+        updateJobPanel();
+        return;
+    }
     if (pendingJob_) {
         pendingJob_ = false;
         runJobOnPlan();
@@ -378,6 +540,7 @@ void MainWindow::onPlanFailed(const QString& message)
     statusBar()->showMessage(tr("Planning failed"), 8000);
     if (interactive_) QMessageBox::critical(this, tr("Cannot plan this model"), message);
     Q_EMIT planFailed(message);
+    if (restore_) finishRestore(tr("planning failed: %1").arg(message));
 }
 
 void MainWindow::onPlanCancelled()
@@ -389,6 +552,7 @@ void MainWindow::onPlanCancelled()
     statusBar()->showMessage(plan_ ? tr("Planning cancelled; the previous plan is still shown") : tr("Planning cancelled"),
                              5000);
     Q_EMIT planCancelled();
+    if (restore_) finishRestore(tr("restoring the plan was cancelled"));
 }
 
 void MainWindow::updateJobPanel()
@@ -422,26 +586,39 @@ void MainWindow::startJob()
     runJobOnPlan();
 }
 
-void MainWindow::runJobOnPlan()
+bool MainWindow::makeJobRequest(JobRequest& request, const std::string& machineName,
+                                const std::optional<gcode::Dialect>& post, const std::map<std::string, std::string>* jobValues)
 {
-    if (!model_ || !plan_ || jobWorker_.busy()) return;
-    JobRequest request;
     try {
         if (!resourcesError_.empty()) throw core::InputError(resourcesError_);
-        const std::string machineName = jobPanel_->machineName();
         if (machineName.empty())
             throw core::InputError(jobPanel_->resources() / "machines", "no machine profile (*.json) found");
-        request.params = jobPanel_->params();
+        if (jobValues != nullptr) {
+            request.params = cam::JobParams{};
+            for (const auto& [name, value] : *jobValues)
+                if (!cam::setJobParameter(request.params, name, value))
+                    throw core::UsageError("the project's job parameter '" + name + "' is unknown to this Fresa");
+        } else {
+            request.params = jobPanel_->params();
+        }
         request.machine = machine::loadProfileByName(machineName, jobPanel_->resources());
         request.tools = machine::loadToolLibrary(jobPanel_->resources() / "tools" / "tools.json");
-        const auto post = jobPanel_->post();
         request.dialect = post ? *post : gcode::parseDialect(request.machine.post);
     } catch (const core::Error& e) {
         const QString message = QString::fromStdString(e.what());
         if (interactive_) QMessageBox::warning(this, tr("Cannot make the toolpaths"), message);
         Q_EMIT jobFailed(message);
-        return;
+        if (restore_) finishRestore(tr("cannot make the toolpaths: %1").arg(message));
+        return false;
     }
+    return true;
+}
+
+void MainWindow::runJobOnPlan()
+{
+    if (!model_ || !plan_ || jobWorker_.busy()) return;
+    JobRequest request;
+    if (!makeJobRequest(request, jobPanel_->machineName(), jobPanel_->post(), nullptr)) return;
     auto progress = jobWorker_.run(plan_, model_->path.toStdString(), planId_, request);
     progress_->track(std::move(progress), tr("Making toolpaths for %1").arg(QFileInfo(model_->path).fileName()));
     updateJobPanel();
@@ -461,7 +638,17 @@ void MainWindow::onJobFinished(const std::shared_ptr<JobOutcome>& outcome)
     jobPanel_->showOutcome(*outcome);  // selects setup 1, which the view then shows
     updateJobPanel();
     statusBar()->showMessage(tr("Toolpaths: %n setup(s)", nullptr, static_cast<int>(outcome->job.setups.size())), 8000);
+    resultsChanged_ = true;
+    updateModified();
     Q_EMIT jobShown();
+    if (restore_) {
+        if (!restore_->project.jobFingerprint.empty() && jobFingerprint(*outcome) != restore_->project.jobFingerprint) {
+            restore_->same = false;
+            restore_->notes << tr("the recomputed toolpaths differ from the saved ones (another Fresa version, machine "
+                                  "profile or tool library?)");
+        }
+        finishRestore();
+    }
 }
 
 void MainWindow::onJobFailed(const QString& message)
@@ -471,6 +658,7 @@ void MainWindow::onJobFailed(const QString& message)
     statusBar()->showMessage(tr("Making the toolpaths failed"), 8000);
     if (interactive_) QMessageBox::critical(this, tr("Cannot make the toolpaths"), message);
     Q_EMIT jobFailed(message);
+    if (restore_) finishRestore(tr("making the toolpaths failed: %1").arg(message));
 }
 
 void MainWindow::onJobCancelled()
@@ -481,6 +669,7 @@ void MainWindow::onJobCancelled()
                                   : tr("Toolpaths cancelled"),
                              5000);
     Q_EMIT jobCancelled();
+    if (restore_) finishRestore(tr("restoring the toolpaths was cancelled"));
 }
 
 QString MainWindow::exportJob(const QString& dir)
@@ -594,6 +783,23 @@ void MainWindow::dropEvent(QDropEvent* event)
 
 void MainWindow::closeEvent(QCloseEvent* event)
 {
+    if (interactive_ && projectModified()) {
+        const auto answer = QMessageBox::question(
+            this, tr("Unsaved changes"),
+            tr("The project has unsaved parameter changes or results. Save them before closing?"),
+            QMessageBox::Save | QMessageBox::Discard | QMessageBox::Cancel, QMessageBox::Save);
+        if (answer == QMessageBox::Cancel) {
+            event->ignore();
+            return;
+        }
+        if (answer == QMessageBox::Save) {
+            saveOrAsk();
+            if (projectModified()) {  // the save was cancelled or failed
+                event->ignore();
+                return;
+            }
+        }
+    }
     if (interactive_ && machinePanel_->jobActive() &&
         QMessageBox::question(this, tr("A job is streaming"),
                               tr("Closing Fresa stops sending the job; the controller runs what it has buffered. "
@@ -621,6 +827,275 @@ void MainWindow::showAbout()
                           "<p>Licence: GPL-3.0-or-later.</p>"
                           "<p>Built with Qt %1 and VTK %2.</p>")
                            .arg(QString::fromLatin1(qVersion()), ModelView::vtkVersionText(), QString::fromLatin1(cli::version())));
+}
+
+} // namespace fresa::app
+
+namespace fresa::app {
+
+void MainWindow::workspaceShown(Workspace workspace)
+{
+    workspace_ = workspace;
+    QAction* action = modeActions_[static_cast<std::size_t>(workspace)];
+    if (action != nullptr && !action->isChecked()) action->setChecked(true);
+}
+
+void MainWindow::pushEdit(int panelId, const std::vector<ParamChange>& changes)
+{
+    if (changes.empty()) return;
+    ParamEditCommand::Apply apply;
+    QString panel;
+    if (panelId == planPanelId) {
+        panel = tr("Plan");
+        apply = [this](const std::string& name, const std::string& text) { planPanel_->setQuietly(name, text); };
+    } else {
+        panel = tr("Toolpaths");
+        apply = [this](const std::string& name, const std::string& text) { jobPanel_->setQuietly(name, text); };
+    }
+    undo_->push(new ParamEditCommand(panel, panelId, std::move(apply), changes));
+    updateModified();
+}
+
+bool MainWindow::projectModified() const { return model_ != nullptr && (!undo_->isClean() || resultsChanged_); }
+
+void MainWindow::updateModified()
+{
+    QString name;
+    if (!projectFile_.isEmpty()) name = QFileInfo(projectFile_).fileName();
+    else if (model_) name = QFileInfo(model_->path).fileName();
+    setWindowTitle(name.isEmpty() ? QStringLiteral("Fresa[*]") : tr("%1[*] — Fresa").arg(name));
+    setWindowModified(projectModified());
+}
+
+void MainWindow::openProject(const QString& path)
+{
+    const QString absolute = QFileInfo(path).absoluteFilePath();
+    Project project;
+    try {
+        project = readProject(absolute.toStdString());
+    } catch (const core::Error& e) {
+        const QString message = QString::fromStdString(e.what());
+        statusBar()->showMessage(tr("Could not open %1").arg(QFileInfo(path).fileName()), 8000);
+        if (interactive_) QMessageBox::critical(this, tr("Cannot open project"), message);
+        Q_EMIT openFailed(absolute, message);
+        return;
+    }
+    // The panels first: every value is checked before anything changes on screen.
+    QStringList problems;
+    const auto apply = [&](auto* panel, const std::map<std::string, std::string>& values, const char* what) {
+        for (const auto& [name, value] : values) {
+            try {
+                if (!panel->setQuietly(name, value))
+                    problems << tr("%1 parameter '%2' is unknown to this Fresa; ignored").arg(QLatin1String(what), QString::fromStdString(name));
+            } catch (const core::Error& e) {
+                problems << tr("%1 parameter '%2': %3; the default is kept")
+                                .arg(QLatin1String(what), QString::fromStdString(name), QString::fromStdString(e.what()));
+            }
+        }
+    };
+    planPanel_->resetToDefaults();
+    jobPanel_->resetToDefaults();
+    apply(planPanel_, project.planParameters, "plan");
+    apply(jobPanel_, project.jobParameters, "toolpaths");
+    if (!project.machine.empty() && !jobPanel_->setQuietly("machine", project.machine))
+        problems << tr("machine profile '%1' is not installed; %2 is used")
+                        .arg(QString::fromStdString(project.machine), QString::fromStdString(jobPanel_->machineName()));
+    try {
+        jobPanel_->setQuietly("post", project.post);
+    } catch (const core::Error& e) {
+        problems << tr("post: %1").arg(QString::fromStdString(e.what()));
+    }
+    undo_->clear();
+    restore_ = Restore{project, absolute, problems, problems.isEmpty()};
+    projectFile_ = absolute;
+    if (const auto w = workspaceFromName(project.workspace)) setWorkspace(*w);
+    if (interactive_) addRecent(absolute);
+    loadModel(QString::fromStdString(project.model.string()));
+}
+
+void MainWindow::continueRestore()
+{
+    Restore& r = *restore_;
+    if (!r.project.modelSha256.empty()) {
+        std::string sha;
+        try {
+            sha = core::sha256File(r.project.model);
+        } catch (const core::Error&) {
+        }
+        if (sha != r.project.modelSha256) {
+            r.same = false;
+            r.notes << tr("the model file has changed since the project was saved");
+        }
+    }
+    if (!r.project.hasPlan) {
+        finishRestore();
+        return;
+    }
+    cam::PlanParams params;
+    for (const auto& [name, value] : r.project.resultPlanParameters) {
+        try {
+            if (!cam::setPlanParameter(params, name, value)) {
+                finishRestore(tr("the saved plan's parameter '%1' is unknown to this Fresa").arg(QString::fromStdString(name)));
+                return;
+            }
+        } catch (const core::Error& e) {
+            finishRestore(tr("the saved plan's parameter '%1': %2").arg(QString::fromStdString(name), QString::fromStdString(e.what())));
+            return;
+        }
+    }
+    startPlanWith(params, tr("Restoring the plan of %1").arg(QFileInfo(r.file).fileName()));
+}
+
+void MainWindow::finishRestore(const QString& failure)
+{
+    if (!restore_) return;
+    Restore r = std::move(*restore_);
+    restore_.reset();
+    if (!failure.isEmpty()) {
+        r.same = false;
+        r.notes << failure;
+    }
+    // The saved job folder is what the Machine workspace sends, as after an export.
+    const std::filesystem::path jobDir = projectResultsDir(r.file.toStdString()) / "job";
+    if (r.project.hasJob && std::filesystem::exists(jobDir / "job.json"))
+        machinePanel_->setJobFolder(QString::fromStdString(jobDir.string()));
+    resultsChanged_ = false;
+    undo_->setClean();
+    updateModified();
+    const QString notes = r.notes.join(QStringLiteral("\n"));
+    if (r.same) {
+        statusBar()->showMessage(tr("Opened %1").arg(QFileInfo(r.file).fileName()), 8000);
+    } else {
+        statusBar()->showMessage(tr("Opened %1, with differences (see the message)").arg(QFileInfo(r.file).fileName()), 8000);
+        if (interactive_) QMessageBox::warning(this, tr("Project opened with differences"), notes);
+    }
+    Q_EMIT projectRestored(r.same, notes);
+}
+
+void MainWindow::writeProjectResults(Project& project, const std::filesystem::path& file)
+{
+    namespace fs = std::filesystem;
+    const fs::path results = projectResultsDir(file);
+    project.hasPlan = plan_ != nullptr;
+    project.hasJob = job_ != nullptr;
+    if (!plan_) return;
+    // Staged beside the target, then swapped in with renames: an interrupted save leaves
+    // the previous results (and the previous project file) as they were.
+    fs::path staging = results;
+    staging += ".saving-" + std::to_string(::getpid());
+    std::error_code ec;
+    fs::remove_all(staging, ec);
+    fs::create_directories(staging, ec);
+    if (ec) throw core::OutputError(staging, "cannot create the folder: " + ec.message());
+    struct Cleanup {
+        fs::path path;
+        ~Cleanup()
+        {
+            std::error_code ignored;
+            if (!path.empty()) fs::remove_all(path, ignored);
+        }
+    } cleanup{staging};
+    project.resultPlanParameters = cam::planParameterValues(plan_->params);
+    project.planFingerprint = planFingerprint(*plan_);
+    if (job_) {
+        exportJobFolder(*job_, staging / "job");  // the job folder, with its plan/ inside
+        project.resultMachine = job_->request.machine.name;
+        project.resultPost = std::string(gcode::dialectName(job_->request.dialect));
+        project.resultJobParameters = cam::jobParameterValues(job_->request.params);
+        project.jobFingerprint = jobFingerprint(*job_);
+    } else {
+        const std::string path = model_->path.toStdString();
+        std::string sha;
+        try {
+            sha = core::sha256File(path);
+        } catch (const core::Error&) {
+        }
+        cam::writePlan(plan_->plan, plan_->params, cam::PlanSource{path, sha}, staging / "plan");
+    }
+    fs::path old = results;
+    old += ".old-" + std::to_string(::getpid());
+    fs::remove_all(old, ec);
+    if (fs::exists(results)) {
+        fs::rename(results, old, ec);
+        if (ec) throw core::OutputError(results, "cannot replace the previous results: " + ec.message());
+    }
+    fs::rename(staging, results, ec);
+    if (ec) {
+        std::error_code ignored;
+        fs::rename(old, results, ignored);  // put the previous results back
+        throw core::OutputError(results, "cannot move the results into place: " + ec.message());
+    }
+    cleanup.path.clear();
+    fs::remove_all(old, ec);
+}
+
+QString MainWindow::saveProject(const QString& path)
+{
+    QString error;
+    if (!model_) error = tr("There is nothing to save yet: open a model first.");
+    else if (planWorker_.busy() || jobWorker_.busy() || restore_)
+        error = tr("Wait for the plan or the toolpaths to finish (or cancel them) before saving.");
+    if (error.isEmpty()) {
+        QString file = QFileInfo(path).absoluteFilePath();
+        if (!isProjectFile(file)) file += QStringLiteral(".fresa");
+        try {
+            const std::filesystem::path folder = std::filesystem::path(file.toStdString()).parent_path();
+            if (!std::filesystem::is_directory(folder))
+                throw core::OutputError(folder, "the folder does not exist; the project was not saved");
+            Project project;
+            project.model = model_->path.toStdString();
+            try {
+                project.modelSha256 = core::sha256File(project.model);
+            } catch (const core::Error&) {
+            }
+            project.planParameters = planPanel_->values();
+            project.jobParameters = jobPanel_->values();
+            project.machine = jobPanel_->machineName();
+            const auto post = jobPanel_->post();
+            project.post = post ? std::string(gcode::dialectName(*post)) : std::string();
+            project.workspace = workspaceName(workspace_);
+            writeProjectResults(project, file.toStdString());
+            if (!project.hasPlan) {  // no results any more: the old folder would be stale
+                std::error_code ignored;
+                std::filesystem::remove_all(projectResultsDir(file.toStdString()), ignored);
+            }
+            writeProject(project, file.toStdString());
+            projectFile_ = file;
+            resultsChanged_ = false;
+            undo_->setClean();
+            updateModified();
+            if (interactive_) addRecent(file);
+            statusBar()->showMessage(tr("Saved %1").arg(QFileInfo(file).fileName()), 8000);
+            Q_EMIT projectSaved(file);
+        } catch (const core::Error& e) {
+            error = QString::fromStdString(e.what());
+        } catch (const std::exception& e) {
+            error = tr("saving failed: %1").arg(QString::fromStdString(e.what()));
+        }
+    }
+    if (!error.isEmpty()) {
+        statusBar()->showMessage(tr("Save failed"), 8000);
+        if (interactive_) QMessageBox::critical(this, tr("Cannot save the project"), error);
+    }
+    return error;
+}
+
+void MainWindow::saveOrAsk()
+{
+    if (projectFile_.isEmpty()) showSaveDialog();
+    else saveProject(projectFile_);
+}
+
+void MainWindow::showSaveDialog()
+{
+    if (!model_) return;
+    const QString start = !projectFile_.isEmpty()
+                              ? projectFile_
+                              : QFileInfo(model_->path).absolutePath() + QLatin1Char('/') +
+                                    QFileInfo(model_->path).completeBaseName() + QStringLiteral(".fresa");
+    const QString path = QFileDialog::getSaveFileName(this, tr("Save project"), start, tr("Fresa projects (*.fresa)"));
+    if (path.isEmpty()) return;
+    saveProject(path);
 }
 
 } // namespace fresa::app

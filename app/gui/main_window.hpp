@@ -5,16 +5,22 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #pragma once
 
+#include "cli/project.hpp"
 #include "gui/mesh_loader.hpp"
 #include "gui/job_worker.hpp"
+#include "gui/param_editors.hpp"
 #include "gui/plan_worker.hpp"
 
 #include <QMainWindow>
 #include <QStringList>
 
+#include <array>
 #include <memory>
+#include <optional>
 
 class QAction;
+class QToolBar;
+class QUndoStack;
 class QDockWidget;
 class QLabel;
 class QMenu;
@@ -36,18 +42,39 @@ public:
     explicit MainWindow(bool interactive = true, QWidget* parent = nullptr);
     ~MainWindow() override;
 
-    /// Starts loading `path` (asynchronously). The current model stays until it succeeds.
+    /// Starts loading `path` (asynchronously): a mesh, or a `.fresa` project (openProject).
+    /// The current model stays until it succeeds.
     void openFile(const QString& path);
+    /// Opens a project (cli/project.hpp): its parameters go into the panels at once (not
+    /// into the undo history), its model loads, then its plan and toolpaths are recomputed
+    /// from the parameters they were made with and checked against the saved fingerprints.
+    /// Emits projectRestored when all of that is done, or openFailed (nothing changes) when
+    /// the file cannot be read.
+    void openProject(const QString& path);
+    /// Saves the project to `path` (.fresa): parameters, the model reference, the workspace,
+    /// and the plan and job folders beside it (<path>.d), all or nothing. Returns "" or the
+    /// error (also shown in a dialog when interactive). The undo history becomes clean.
+    QString saveProject(const QString& path);
+    /// The project file on screen ("" before the first save or open).
+    QString projectFile() const { return projectFile_; }
+    /// Unsaved parameter edits or results since the last save or open.
+    bool projectModified() const;
+    QUndoStack* undoStack() const { return undo_; }
     /// The whole window as the user sees it, the 3D view included.
     QImage grabWindow();
 
     /// Mesh file extensions the readers accept (lower case, without dot).
     static const QStringList& meshSuffixes();
 
-    /// The workspaces so far, in flow order; each raises its dock and picks the view's scene
-    /// (Machine keeps the scene on screen: the toolpaths when there are some).
+    /// The workspaces, in flow order (the mode bar's order); each raises its dock and picks
+    /// the view's scene (Machine keeps the scene on screen: the toolpaths when there are some).
     enum class Workspace { Model, Plan, Toolpaths, Machine };
+    static constexpr int workspaceCount = 4;
     void setWorkspace(Workspace workspace);
+    Workspace workspace() const { return workspace_; }
+    /// "model", "plan", "toolpaths", "machine".
+    static const char* workspaceName(Workspace workspace);
+    static std::optional<Workspace> workspaceFromName(const std::string& name);
     PlanPanel* planPanel() const { return planPanel_; }
     /// Plans the open model with the Plan panel's parameters, in the background. Does
     /// nothing without a model or while one is loading. Emits planShown, planFailed or
@@ -80,6 +107,10 @@ Q_SIGNALS:
     void jobShown();
     void jobFailed(const QString& message);
     void jobCancelled();
+    /// openProject finished: `same` when the recomputed plan and job match the saved
+    /// fingerprints (or the project had none); `notes` says what differs or failed.
+    void projectRestored(bool same, const QString& notes);
+    void projectSaved(const QString& path);
 
 protected:
     void dragEnterEvent(QDragEnterEvent* event) override;
@@ -109,6 +140,18 @@ private:
     void dropJob();
     void updateJobPanel();
     void showExportDialog();
+    void loadModel(const QString& absolute);
+    void showSaveDialog();
+    void saveOrAsk();
+    void pushEdit(int panelId, const std::vector<ParamChange>& changes);
+    void updateModified();
+    void startPlanWith(const cam::PlanParams& params, const QString& label = {});
+    bool makeJobRequest(JobRequest& request, const std::string& machineName, const std::optional<gcode::Dialect>& post,
+                        const std::map<std::string, std::string>* jobValues);
+    void continueRestore();
+    void finishRestore(const QString& failure = {});
+    void writeProjectResults(Project& project, const std::filesystem::path& file);
+    void workspaceShown(Workspace workspace);
 
     bool interactive_;
     MeshLoader loader_;
@@ -137,6 +180,21 @@ private:
     QAction* edgesAction_ = nullptr;
     QAction* problemsAction_ = nullptr;
     QAction* yUpAction_ = nullptr;
+
+    QUndoStack* undo_;
+    QString projectFile_;
+    bool resultsChanged_ = false;   ///< a plan or job shown since the last save or open
+    /// What openProject still has to restore (model, then plan, then job).
+    struct Restore {
+        Project project;
+        QString file;
+        QStringList notes;
+        bool same = true;
+    };
+    std::optional<Restore> restore_;
+    Workspace workspace_ = Workspace::Model;
+    QToolBar* modeBar_ = nullptr;
+    std::array<QAction*, workspaceCount> modeActions_{};
 };
 
 } // namespace fresa::app

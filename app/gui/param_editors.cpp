@@ -217,7 +217,69 @@ bool ParamEditors::set(const std::string& name, const std::string& text, const C
 
 void ParamEditors::resetToDefaults()
 {
+    std::vector<ParamChange> changes;
+    batch_ = &changes;
     for (const ParamEditor& e : editors_) setParamEditorText(e, e.info.defaultText);
+    batch_ = nullptr;
+    if (!changes.empty() && onEdited_) onEdited_(changes);
+}
+
+void ParamEditors::watch(ParamEdited onEdited)
+{
+    onEdited_ = std::move(onEdited);
+    shown_.clear();
+    for (std::size_t i = 0; i < editors_.size(); ++i) {
+        const ParamEditor& e = editors_[i];
+        shown_.push_back(paramEditorText(e));
+        QWidget* w = e.widget;
+        const auto report = [this, i] { changed(i); };
+        switch (e.info.type) {
+        case core::ParamInfo::Type::Real:
+            QObject::connect(static_cast<QDoubleSpinBox*>(w), qOverload<double>(&QDoubleSpinBox::valueChanged), w, report);
+            break;
+        case core::ParamInfo::Type::Integer:
+            QObject::connect(static_cast<QSpinBox*>(w), qOverload<int>(&QSpinBox::valueChanged), w, report);
+            break;
+        case core::ParamInfo::Type::Boolean: QObject::connect(static_cast<QCheckBox*>(w), &QCheckBox::toggled, w, report); break;
+        // A text field reports when the user is done with it, not per keystroke.
+        case core::ParamInfo::Type::Text:
+            QObject::connect(static_cast<QLineEdit*>(w), &QLineEdit::editingFinished, w, report);
+            break;
+        case core::ParamInfo::Type::Choice:
+            QObject::connect(static_cast<QComboBox*>(w), qOverload<int>(&QComboBox::currentIndexChanged), w, report);
+            break;
+        }
+    }
+}
+
+void ParamEditors::changed(std::size_t index)
+{
+    if (index >= shown_.size()) return;
+    const std::string now = paramEditorText(editors_[index]);
+    if (now == shown_[index]) return;
+    ParamChange change{editors_[index].info.name, shown_[index], now};
+    shown_[index] = now;
+    if (quiet_ || !onEdited_) return;
+    if (batch_ != nullptr) batch_->push_back(std::move(change));
+    else onEdited_({change});
+}
+
+bool ParamEditors::setQuietly(const std::string& name, const std::string& text)
+{
+    for (std::size_t i = 0; i < editors_.size(); ++i) {
+        if (editors_[i].info.name != name) continue;
+        quiet_ = true;
+        try {
+            setParamEditorText(editors_[i], text);
+        } catch (...) {
+            quiet_ = false;
+            throw;
+        }
+        quiet_ = false;
+        if (i < shown_.size()) shown_[i] = paramEditorText(editors_[i]);
+        return true;
+    }
+    return false;
 }
 
 } // namespace fresa::app

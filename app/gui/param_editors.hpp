@@ -37,6 +37,14 @@ void setParamEditorText(const ParamEditor& editor, const std::string& text);
 /// The editor's value as C-locale text.
 std::string paramEditorText(const ParamEditor& editor);
 
+/// One value change of a parameter (or of a panel's own choice, e.g. "machine"), as text.
+struct ParamChange {
+    std::string name;
+    std::string before, after;
+};
+/// What one user gesture changed: one editor, or every editor a Reset moved.
+using ParamEdited = std::function<void(const std::vector<ParamChange>& changes)>;
+
 /// The editors of one panel, in declaration order, and what the panels do with all of them.
 class ParamEditors {
 public:
@@ -61,11 +69,26 @@ public:
     /// Shows `text` in the editor of `name` after `check` accepted it; false when no
     /// editor has that name.
     bool set(const std::string& name, const std::string& text, const Check& check);
-    /// Every editor back to its declared default.
+    /// Every editor back to its declared default (one ParamEdited call for all of them).
     void resetToDefaults();
 
+    /// From now on, reports every change of an editor's value (typed, stepped, picked,
+    /// set() and resetToDefaults()) to `onEdited`: the undo history's feed. Changes made by
+    /// setQuietly are not reported. Call once, after the editors exist.
+    void watch(ParamEdited onEdited);
+    /// Shows `text` in the editor of `name` without reporting it (undo, redo, opening a
+    /// project). False when no editor has that name; core::UsageError for a number that
+    /// does not parse.
+    bool setQuietly(const std::string& name, const std::string& text);
+
 private:
+    void changed(std::size_t index);
+
     std::vector<ParamEditor> editors_;
+    std::vector<std::string> shown_;     ///< per editor: the value last reported (watch)
+    ParamEdited onEdited_;
+    bool quiet_ = false;                 ///< inside setQuietly
+    std::vector<ParamChange>* batch_ = nullptr;  ///< inside resetToDefaults: collects
 };
 
 /// "grid-cell" -> "Grid cell".

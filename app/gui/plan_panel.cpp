@@ -181,6 +181,14 @@ bool PlanPanel::setValue(const std::string& name, const std::string& text)
 
 void PlanPanel::resetToDefaults() { editors_.resetToDefaults(); }
 
+bool PlanPanel::setQuietly(const std::string& name, const std::string& text)
+{
+    if (editors_.widget(name) == nullptr) return false;
+    cam::PlanParams check;
+    cam::setPlanParameter(check, name, text);  // throws UsageError naming the range
+    return editors_.setQuietly(name, text);
+}
+
 void PlanPanel::setState(bool hasModel, bool running)
 {
     planButton_->setEnabled(hasModel && !running);

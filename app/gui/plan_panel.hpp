@@ -50,6 +50,10 @@ public:
     bool setValue(const std::string& name, const std::string& text);
     /// Every editor back to the declared default (ParamInfo::defaultText).
     void resetToDefaults();
+    /// Reports the user's parameter changes (ParamEditors::watch): the undo history.
+    void watch(ParamEdited onEdited) { editors_.watch(std::move(onEdited)); }
+    /// setValue without reporting the change (undo, redo, opening a project).
+    bool setQuietly(const std::string& name, const std::string& text);
 
     /// Enables the Plan button (a model is open and no plan is running).
     void setState(bool hasModel, bool running);

@@ -17,8 +17,10 @@ fresa_target_warnings(fresa_app_tests)
 gtest_discover_tests(fresa_app_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
 # 3. fresa_gui_workflow_tests (GoogleTest with the real window, needs a display: run under
-#    xvfb-run below): the Plan workspace's plan / cancel / stale-model flow.
-add_executable(fresa_gui_workflow_tests ${CMAKE_CURRENT_SOURCE_DIR}/main_window_gui.cpp)
+#    xvfb-run below): the Plan workspace's plan / cancel / stale-model flow, undo, and the
+#    project save / reopen round trip.
+add_executable(fresa_gui_workflow_tests ${CMAKE_CURRENT_SOURCE_DIR}/main_window_gui.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/project_gui.cpp)
 target_link_libraries(fresa_gui_workflow_tests PRIVATE fresa_test_support fresa_gui)
 fresa_target_warnings(fresa_gui_workflow_tests)
 vtk_module_autoinit(TARGETS fresa_gui_workflow_tests MODULES ${VTK_LIBRARIES})
@@ -62,3 +64,5 @@ set_tests_properties(app.gui.screenshot_kitten app.gui.highlights_holes app.gui.
   ENVIRONMENT "LIBGL_ALWAYS_SOFTWARE=1;QT_QPA_PLATFORM=xcb"
   # Each run may start its own X server; a serial run keeps 2-core machines responsive.
   RUN_SERIAL TRUE)
+# The workflow binary plans and makes toolpaths several times (undo, the project round trip).
+set_tests_properties(app.gui.plan_workflow PROPERTIES TIMEOUT 600)

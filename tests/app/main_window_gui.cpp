@@ -23,7 +23,12 @@ QApplication& app()
     static int argc = 1;
     static char name[] = "fresa_gui_workflow_tests";
     static char* argv[] = {name, nullptr};
-    static QApplication* instance = [] {
+    static QApplication* instance = []() -> QApplication* {
+        // One QApplication per process: the other test file of this binary may have made it.
+        if (auto* existing = qobject_cast<QApplication*>(QCoreApplication::instance())) return existing;
+        // The window finds the machine profiles and tools of the source tree.
+        if (qEnvironmentVariableIsEmpty("FRESA_RESOURCES"))
+            qputenv("FRESA_RESOURCES", QByteArray::fromStdString((test::sourceDir() / "resources").string()));
         ModelView::installDefaultSurfaceFormat();  // before the QApplication (VTK's GL 3.2 core)
         return new QApplication(argc, argv);
     }();
