@@ -8,6 +8,7 @@
 
 #include <QResizeEvent>
 #include <QSurfaceFormat>
+#include <QTimer>
 #include <QVBoxLayout>
 
 #include <Eigen/Geometry>
@@ -43,6 +44,11 @@
 #include <vtkTextProperty.h>
 #include <vtkOrientationMarkerWidget.h>
 #include <vtkVersion.h>
+#include <vtkAppendPolyData.h>
+#include <vtkDoubleArray.h>
+#include <vtkPointData.h>
+#include <vtkSphereSource.h>
+#include <vtkTransformPolyDataFilter.h>
 #include <vtkObjectFactory.h>
 
 #include <algorithm>
@@ -140,6 +146,43 @@ struct ModelView::Impl {
     vtkNew<vtkActor> toolActor;
     bool toolShown = false;
     double toolA = 0.0; ///< the machine's A, degrees
+    // The simulate scene (stock frame geometry drawn through simFrame).
+    bool simActive = false;
+    double simDiameter = 0, simLength = 0;
+    vtkNew<vtkTransform> simFrame;
+    vtkNew<vtkPolyDataNormals> simPartNormals;
+    vtkNew<vtkPolyDataMapper> simPartMapper;
+    vtkNew<vtkActor> simPartActor;
+    bool hasSimPart = false;
+    vtkNew<vtkLookupTable> deviationColours;
+    vtkNew<vtkScalarBarActor> deviationBar;
+    vtkNew<vtkPolyDataNormals> simStockNormals;
+    vtkNew<vtkPolyDataMapper> simStockMapper;
+    vtkNew<vtkActor> simStockActor;
+    bool hasSimStock = false;
+    vtkNew<vtkPolyDataMapper> simToolMapper;
+    vtkNew<vtkActor> simToolActor;
+    bool simToolShown = false;
+    cam::SimCutter simToolCutter;
+    double simToolStickout = -1;
+    vtkNew<vtkSphereSource> markerSphere;
+    vtkNew<vtkSphereSource> markerRing;
+    vtkNew<vtkActor> markerActor;
+    vtkNew<vtkActor> markerRingActor;
+    bool markerShown = false;
+    core::Vec3 markerPoint = core::Vec3::Zero();  ///< stock frame
+    /// Moves the marker to markerPoint through simFrame (spheres: only the position matters).
+    void placeMarker()
+    {
+        const double p[4] = {markerPoint.x(), markerPoint.y(), markerPoint.z(), 1.0};
+        double q[4];
+        simFrame->GetMatrix()->MultiplyPoint(p, q);
+        markerActor->SetPosition(q[0], q[1], q[2]);
+        markerRingActor->SetPosition(q[0], q[1], q[2]);
+    }
+    vtkNew<vtkTextActor> simTitle;
+    SimulationLayer simLayer = SimulationLayer::Part;
+    double simBounds[6] = {-1, 1, -1, 1, -1, 1};
     std::vector<vtkSmartPointer<vtkTextActor>> jobLegend;
     vtkNew<vtkTextActor> jobTitle;
     double jobBounds[6] = {-1, 1, -1, 1, -1, 1};
@@ -161,14 +204,26 @@ struct ModelView::Impl {
     void setupPlanScene();
     void setupJobScene();
     void setupToolMarker();
+    void setupSimulateScene();
+    void buildDeviationColours(double tolerance);
+    /// The stock cylinder's box through simFrame; true when it moved (the camera refits).
+    bool updateSimBounds();
     /// Turns the toolpath scene's model and stock about work X by A minus the setup's own
     /// A index (side and rotary setups), as the rotary module turns the part.
     void applyToolRotation();
     void buildSetup(int index);
-    bool showingJob() const { return scene == Scene::Toolpaths && job != nullptr; }
-    bool showingPlan() const { return !showingJob() && (scene == Scene::Plan || scene == Scene::Toolpaths) && hasPlan; }
-    /// 0 nothing, 1 model, 2 plan, 3 job: what the view draws now.
-    int shown() const { return showingJob() ? 3 : showingPlan() ? 2 : hasModel ? 1 : 0; }
+    bool showingSim() const { return scene == Scene::Simulate && simActive; }
+    bool showingJob() const
+    {
+        return !showingSim() && (scene == Scene::Toolpaths || scene == Scene::Simulate) && job != nullptr;
+    }
+    bool showingPlan() const
+    {
+        return !showingSim() && !showingJob() &&
+               (scene == Scene::Plan || scene == Scene::Toolpaths || scene == Scene::Simulate) && hasPlan;
+    }
+    /// 0 nothing, 1 model, 2 plan, 3 job, 4 simulation: what the view draws now.
+    int shown() const { return showingSim() ? 4 : showingJob() ? 3 : showingPlan() ? 2 : hasModel ? 1 : 0; }
     void updatePlanColouring();
     void setupOverlay(Kind kind, Colour colour, const char* label);
     void updateVisibility();
@@ -176,6 +231,17 @@ struct ModelView::Impl {
     void render()
     {
         if (widget->isVisible()) window->Render();
+    }
+    /// One render for a burst of changes (the playback sets frame, tool and title per tick).
+    bool renderQueued = false;
+    void queueRender()
+    {
+        if (renderQueued) return;
+        renderQueued = true;
+        QTimer::singleShot(0, widget, [this] {
+            renderQueued = false;
+            render();
+        });
     }
 };
 
@@ -258,6 +324,7 @@ void ModelView::Impl::setupScene()
 
     setupPlanScene();
     setupJobScene();
+    setupSimulateScene();
 
     emptyHint->SetInput("Open a mesh: File > Open (Ctrl+O), or drop a file here");
     styleText(emptyHint->GetTextProperty(), 20, Colour{235, 238, 242});
@@ -445,6 +512,161 @@ void ModelView::Impl::setupJobScene()
     jobTitle->VisibilityOff();
     renderer->AddViewProp(jobTitle);
     setupToolMarker();
+}
+
+void ModelView::Impl::setupSimulateScene()
+{
+    // The verified part: per-vertex deviation through the diverging map below.
+    simPartNormals->ConsistencyOff();
+    simPartNormals->AutoOrientNormalsOff();
+    simPartNormals->SplittingOff();  // the marching-tetrahedra surface is smooth; keep one value per vertex
+    simPartMapper->SetInputConnection(simPartNormals->GetOutputPort());
+    simPartMapper->SetScalarModeToUsePointFieldData();
+    simPartMapper->SelectColorArray("deviation");
+    simPartMapper->SetColorModeToMapScalars();
+    simPartMapper->SetLookupTable(deviationColours);
+    simPartMapper->UseLookupTableScalarRangeOn();
+    simPartMapper->InterpolateScalarsBeforeMappingOn();
+    simPartMapper->ScalarVisibilityOn();
+    simPartActor->SetMapper(simPartMapper);
+    simPartActor->SetUserTransform(simFrame);
+    vtkProperty* p = simPartActor->GetProperty();
+    p->SetAmbient(0.18);
+    p->SetDiffuse(0.78);
+    p->SetSpecular(0.08);
+    p->SetEdgeColor(0.3, 0.3, 0.3);
+    simPartActor->VisibilityOff();
+    renderer->AddActor(simPartActor);
+    buildDeviationColours(0.1);
+    deviationBar->SetLookupTable(deviationColours);
+    deviationBar->SetTitle("deviation mm");
+    deviationBar->SetNumberOfLabels(5);
+    deviationBar->SetLabelFormat("%+.2f");
+    deviationBar->SetMaximumWidthInPixels(80);
+    deviationBar->SetMaximumHeightInPixels(320);
+    deviationBar->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
+    deviationBar->SetPosition(0.88, 0.25);
+    deviationBar->SetWidth(0.10);
+    deviationBar->SetHeight(0.55);
+    styleText(deviationBar->GetTitleTextProperty(), 14, Colour{240, 240, 240});
+    styleText(deviationBar->GetLabelTextProperty(), 12, Colour{240, 240, 240});
+    for (vtkTextProperty* t : {deviationBar->GetTitleTextProperty(), deviationBar->GetLabelTextProperty()}) {
+        t->ItalicOff();
+        t->BoldOff();
+    }
+    deviationBar->SetTextPositionToPrecedeScalarBar();
+    deviationBar->SetVerticalTitleSeparation(10);
+    deviationBar->UnconstrainedFontSizeOn();
+    deviationBar->VisibilityOff();
+    renderer->AddViewProp(deviationBar);
+
+    // The playback stock, in the model's clay: material still there.
+    simStockNormals->ConsistencyOff();
+    simStockNormals->AutoOrientNormalsOff();
+    simStockNormals->SplittingOn();
+    simStockNormals->SetFeatureAngle(50.0);
+    simStockMapper->SetInputConnection(simStockNormals->GetOutputPort());
+    simStockMapper->ScalarVisibilityOff();
+    simStockActor->SetMapper(simStockMapper);
+    simStockActor->SetUserTransform(simFrame);
+    simStockActor->GetProperty()->DeepCopy(model->GetProperty());
+    simStockActor->VisibilityOff();
+    renderer->AddActor(simStockActor);
+
+    // The cutter: steel grey, lit, so it reads as a solid against the clay.
+    simToolMapper->ScalarVisibilityOff();
+    simToolActor->SetMapper(simToolMapper);
+    simToolActor->GetProperty()->SetColor(0.72, 0.75, 0.80);
+    simToolActor->GetProperty()->SetAmbient(0.25);
+    simToolActor->GetProperty()->SetDiffuse(0.7);
+    simToolActor->GetProperty()->SetSpecular(0.5);
+    simToolActor->GetProperty()->SetSpecularPower(40.0);
+    simToolActor->PickableOff();
+    simToolActor->VisibilityOff();
+    renderer->AddActor(simToolActor);
+
+    // The finding marker: a yellow ball and an unlit ring round it, visible on red and blue.
+    markerSphere->SetRadius(1.2);
+    markerSphere->SetThetaResolution(24);
+    markerSphere->SetPhiResolution(16);
+    vtkNew<vtkPolyDataMapper> markerMapper;
+    markerMapper->SetInputConnection(markerSphere->GetOutputPort());
+    markerActor->SetMapper(markerMapper);
+    markerActor->GetProperty()->SetColor(1.0, 0.88, 0.10);
+    markerActor->GetProperty()->SetAmbient(0.4);
+    markerActor->VisibilityOff();
+    renderer->AddActor(markerActor);
+    vtkSphereSource* ring = markerRing.Get();
+    ring->SetRadius(3.0);
+    ring->SetThetaResolution(32);
+    ring->SetPhiResolution(8);
+    vtkNew<vtkPolyDataMapper> ringMapper;
+    ringMapper->SetInputConnection(ring->GetOutputPort());
+    markerRingActor->SetMapper(ringMapper);
+    markerRingActor->GetProperty()->SetRepresentationToWireframe();
+    markerRingActor->GetProperty()->SetColor(1.0, 0.88, 0.10);
+    markerRingActor->GetProperty()->LightingOff();
+    markerRingActor->GetProperty()->SetOpacity(0.6);
+    markerRingActor->VisibilityOff();
+    renderer->AddActor(markerRingActor);
+
+    styleText(simTitle->GetTextProperty(), 16, Colour{245, 245, 245});
+    simTitle->GetTextProperty()->SetVerticalJustificationToTop();
+    simTitle->GetTextProperty()->BoldOn();
+    simTitle->VisibilityOff();
+    renderer->AddViewProp(simTitle);
+}
+
+void ModelView::Impl::buildDeviationColours(double tolerance)
+{
+    // Diverging: gouge (< 0) deep red -> light red at -tol, within tolerance pale green
+    // through white at 0, leftover (> 0) light blue at +tol -> deep blue.
+    const double range = std::max(5.0 * tolerance, 0.5);
+    constexpr int n = 257;
+    deviationColours->SetNumberOfTableValues(n);
+    deviationColours->SetTableRange(-range, range);
+    const auto lerp = [](const double* a, const double* b, double t, double* out) {
+        for (int i = 0; i < 3; ++i) out[i] = a[i] + (b[i] - a[i]) * std::clamp(t, 0.0, 1.0);
+    };
+    const double deepRed[3] = {0.62, 0.04, 0.06}, lightRed[3] = {0.96, 0.50, 0.44};
+    const double green[3] = {0.55, 0.86, 0.55}, white[3] = {0.96, 0.98, 0.96};
+    const double lightBlue[3] = {0.52, 0.70, 0.98}, deepBlue[3] = {0.05, 0.18, 0.70};
+    for (int i = 0; i < n; ++i) {
+        const double d = -range + 2.0 * range * i / (n - 1);
+        double c[3];
+        if (d < -tolerance) lerp(deepRed, lightRed, (d + range) / (range - tolerance), c);
+        else if (d > tolerance) lerp(lightBlue, deepBlue, (d - tolerance) / (range - tolerance), c);
+        else lerp(white, green, std::abs(d) / std::max(tolerance, 1e-9), c);
+        deviationColours->SetTableValue(i, c[0], c[1], c[2], 1.0);
+    }
+    deviationColours->SetBelowRangeColor(deepRed[0], deepRed[1], deepRed[2], 1.0);
+    deviationColours->SetAboveRangeColor(deepBlue[0], deepBlue[1], deepBlue[2], 1.0);
+    deviationColours->UseBelowRangeColorOn();
+    deviationColours->UseAboveRangeColorOn();
+    deviationColours->Build();
+}
+
+bool ModelView::Impl::updateSimBounds()
+{
+    const double r = 0.5 * simDiameter;
+    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+    vtkMatrix4x4* m = simFrame->GetMatrix();
+    for (int c = 0; c < 8; ++c) {
+        const double p[4] = {(c & 1) ? simLength : 0.0, (c & 2) ? r : -r, (c & 4) ? r : -r, 1.0};
+        double q[4];
+        m->MultiplyPoint(p, q);
+        for (int i = 0; i < 3; ++i) {
+            lo[i] = std::min(lo[i], q[i]);
+            hi[i] = std::max(hi[i], q[i]);
+        }
+    }
+    bool moved = false;
+    for (int i = 0; i < 3; ++i) {
+        moved = moved || std::abs(simBounds[2 * i] - lo[i]) > 1.0 || std::abs(simBounds[2 * i + 1] - hi[i]) > 1.0;
+        simBounds[2 * i] = lo[i];
+        simBounds[2 * i + 1] = hi[i];
+    }
+    return moved;
 }
 
 namespace {
@@ -725,11 +947,22 @@ void ModelView::Impl::updateVisibility()
     for (auto& t : jobLegend) t->SetVisibility(jobShown);
     jobTitle->SetVisibility(jobShown);
     toolActor->SetVisibility(toolShown && jobShown); // work coordinates: the toolpath scene's frame
+    const bool sim = showingSim();
+    const bool part = sim && simLayer == SimulationLayer::Part;
+    const bool playback = sim && simLayer == SimulationLayer::Playback;
+    simPartActor->SetVisibility(part && hasSimPart);
+    deviationBar->SetVisibility(part && hasSimPart);
+    simStockActor->SetVisibility(playback && hasSimStock);
+    simToolActor->SetVisibility(playback && simToolShown);
+    markerActor->SetVisibility(sim && markerShown);
+    markerRingActor->SetVisibility(sim && markerShown);
+    simTitle->SetVisibility(sim);
     heatBar->SetVisibility(plan && saliencyColouring);
+    const std::string simSizeText = "stock \u00d8" + fixed(simDiameter, 1) + " x " + fixed(simLength, 1) + " mm";
     sizeHint->SetText(vtkCornerAnnotation::LowerRight,
-                      (jobShown ? jobSizeText : plan ? planSizeText : modelSizeText).c_str());
-    sizeHint->SetVisibility(hasModel || plan || jobShown);
-    emptyHint->SetVisibility(!hasModel && !plan && !jobShown);
+                      (sim ? simSizeText : jobShown ? jobSizeText : plan ? planSizeText : modelSizeText).c_str());
+    sizeHint->SetVisibility(hasModel || plan || jobShown || sim);
+    emptyHint->SetVisibility(!hasModel && !plan && !jobShown && !sim);
     layoutLegend();
 }
 
@@ -746,6 +979,7 @@ void ModelView::Impl::layoutLegend()
     }
     // The toolpath legend under the setup title.
     jobTitle->SetDisplayPosition(static_cast<int>(10 * ratio), static_cast<int>(top));
+    simTitle->SetDisplayPosition(static_cast<int>(10 * ratio), static_cast<int>(top));
     for (std::size_t i = 0; i < jobLegend.size(); ++i)
         jobLegend[i]->SetDisplayPosition(static_cast<int>(10 * ratio),
                                          static_cast<int>(top - (30.0 + 21.0 * static_cast<double>(i)) * ratio));
@@ -978,6 +1212,8 @@ void ModelView::setEdgesVisible(bool visible)
     d_->backFaces->SetEdgeVisibility(visible);
     d_->planActor->GetProperty()->SetEdgeVisibility(visible);
     d_->jobModelActor->GetProperty()->SetEdgeVisibility(visible);
+    d_->simPartActor->GetProperty()->SetEdgeVisibility(visible);
+    d_->simStockActor->GetProperty()->SetEdgeVisibility(visible);
     d_->render();
 }
 
@@ -993,7 +1229,7 @@ void ModelView::fit()
     const int shown = d_->shown();
     if (shown == 0) return;
     // Fit to the model (and the stock), not to the overlays or the text: ResetCamera(bounds).
-    double* bounds = shown == 3 ? d_->jobBounds : shown == 2 ? d_->planBounds : d_->bounds;
+    double* bounds = shown == 4 ? d_->simBounds : shown == 3 ? d_->jobBounds : shown == 2 ? d_->planBounds : d_->bounds;
     d_->renderer->ResetCamera(bounds);
     d_->renderer->ResetCameraClippingRange(bounds);
     d_->render();
@@ -1034,6 +1270,193 @@ void ModelView::setUpAxis(UpAxis up)
     d_->upAxis = up;
     setDirection(d_->direction);
 }
+
+void ModelView::setSimulationStock(double diameter, double length)
+{
+    const int was = d_->shown();
+    d_->simActive = diameter > 0 && length > 0;
+    d_->simDiameter = diameter;
+    d_->simLength = length;
+    d_->updateSimBounds();
+    // Marker sizes follow the stock: a few percent of its largest extent.
+    const double size = std::max(diameter, length);
+    d_->markerSphere->SetRadius(std::max(0.3, 0.02 * size));
+    d_->markerRing->SetRadius(std::max(0.7, 0.045 * size));
+    d_->updateVisibility();
+    if (was != d_->shown() || d_->showingSim()) setDirection(d_->direction);
+}
+
+void ModelView::setSimulatedPart(const core::Mesh& part, const std::vector<double>& deviation, double tolerance)
+{
+    auto data = toPolyData(part);
+    vtkNew<vtkDoubleArray> values;
+    values->SetName("deviation");
+    values->SetNumberOfTuples(data->GetNumberOfPoints());
+    for (vtkIdType i = 0; i < data->GetNumberOfPoints(); ++i)
+        values->SetValue(i, static_cast<std::size_t>(i) < deviation.size() ? deviation[static_cast<std::size_t>(i)] : 0.0);
+    data->GetPointData()->AddArray(values);
+    d_->buildDeviationColours(tolerance);
+    d_->simPartNormals->SetInputData(data);
+    d_->hasSimPart = true;
+    d_->updateVisibility();
+    d_->queueRender();
+}
+
+void ModelView::clearSimulatedPart()
+{
+    d_->hasSimPart = false;
+    d_->simPartNormals->SetInputData(vtkSmartPointer<vtkPolyData>::New());
+    d_->updateVisibility();
+    d_->queueRender();
+}
+
+bool ModelView::hasSimulatedPart() const { return d_->hasSimPart; }
+
+void ModelView::setPlaybackStock(const core::Mesh& stock)
+{
+    d_->simStockNormals->SetInputData(toPolyData(stock));
+    d_->hasSimStock = true;
+    d_->updateVisibility();
+    d_->queueRender();
+}
+
+void ModelView::clearPlaybackStock()
+{
+    d_->hasSimStock = false;
+    d_->simStockNormals->SetInputData(vtkSmartPointer<vtkPolyData>::New());
+    d_->updateVisibility();
+    d_->queueRender();
+}
+
+void ModelView::setSimulationLayer(SimulationLayer layer)
+{
+    d_->simLayer = layer;
+    d_->updateVisibility();
+    d_->queueRender();
+}
+
+ModelView::SimulationLayer ModelView::simulationLayer() const { return d_->simLayer; }
+
+void ModelView::setSimulationFrame(const Eigen::Isometry3d& stockToView)
+{
+    vtkNew<vtkMatrix4x4> m;
+    const Eigen::Matrix4d a = stockToView.matrix();
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) m->SetElement(r, c, a(r, c));
+    d_->simFrame->SetMatrix(m);
+    d_->placeMarker();
+    const bool moved = d_->updateSimBounds();
+    if (moved && d_->showingSim()) fit();
+    else d_->queueRender();
+}
+
+void ModelView::setSimulationTool(const core::Vec3& tip, const cam::SimCutter& cutter, double stickout)
+{
+    const cam::SimCutter& old = d_->simToolCutter;
+    if (old.shape != cutter.shape || old.diameter != cutter.diameter || old.cornerRadius != cutter.cornerRadius ||
+        old.fluteLength != cutter.fluteLength || old.shankDiameter != cutter.shankDiameter ||
+        d_->simToolStickout != stickout) {
+        // Built with the tip at the origin, the axis along +Z.
+        const double r = 0.5 * cutter.diameter;
+        const double corner = cutter.shape == cam::CutterShape::Ball ? r : cutter.shape == cam::CutterShape::Bull ? cutter.cornerRadius : 0.0;
+        const double flutes = std::max(cutter.fluteLength, corner + 1e-3);
+        const double top = std::max(stickout, flutes + 1.0);
+        vtkNew<vtkAppendPolyData> parts;
+        const auto addCylinder = [&](double radius, double z0, double z1) {
+            vtkNew<vtkCylinderSource> c;
+            c->SetRadius(radius);
+            c->SetHeight(z1 - z0);
+            c->SetResolution(32);
+            c->SetCenter(0.0, 0.5 * (z0 + z1), 0.0);  // along +Y; turned onto +Z below
+            c->Update();
+            vtkNew<vtkTransform> t;
+            t->RotateX(90.0);
+            vtkNew<vtkTransformPolyDataFilter> f;
+            f->SetTransform(t);
+            f->SetInputConnection(c->GetOutputPort());
+            f->Update();
+            parts->AddInputData(f->GetOutput());
+        };
+        addCylinder(r, corner, flutes);
+        if (corner > 0) {
+            // The rounded end: a sphere of the corner radius on the ring of radius r - corner
+            // (a ball when r == corner), drawn as spheres around the ring.
+            const int n = cutter.shape == cam::CutterShape::Ball ? 1 : 12;
+            for (int k = 0; k < n; ++k) {
+                vtkNew<vtkSphereSource> s;
+                const double t = 2 * std::numbers::pi * k / n, ring = r - corner;
+                s->SetCenter(ring * std::cos(t), ring * std::sin(t), corner);
+                s->SetRadius(corner);
+                s->SetThetaResolution(24);
+                s->SetPhiResolution(16);
+                s->Update();
+                parts->AddInputData(s->GetOutput());
+            }
+            if (cutter.shape == cam::CutterShape::Bull) addCylinder(r - corner, 0.0, corner);
+        }
+        addCylinder(0.5 * std::min(cutter.shankDiameter, cutter.diameter * 2.5), flutes, top);
+        parts->Update();
+        d_->simToolMapper->SetInputData(parts->GetOutput());
+        d_->simToolCutter = cutter;
+        d_->simToolStickout = stickout;
+    }
+    d_->simToolActor->SetPosition(tip.x(), tip.y(), tip.z());
+    d_->simToolShown = true;
+    d_->updateVisibility();
+    d_->queueRender();
+}
+
+void ModelView::hideSimulationTool()
+{
+    d_->simToolShown = false;
+    d_->updateVisibility();
+    d_->queueRender();
+}
+
+bool ModelView::simulationToolVisible() const { return d_->simToolShown; }
+
+void ModelView::setFindingMarker(const core::Vec3& stockPoint)
+{
+    d_->markerPoint = stockPoint;
+    d_->markerShown = true;
+    d_->placeMarker();
+    d_->updateVisibility();
+    d_->queueRender();
+}
+
+void ModelView::hideFindingMarker()
+{
+    d_->markerShown = false;
+    d_->updateVisibility();
+    d_->queueRender();
+}
+
+bool ModelView::findingMarkerVisible() const { return d_->markerShown; }
+
+void ModelView::setSimulationTitle(const std::string& title)
+{
+    d_->simTitle->SetInput(title.c_str());
+    if (d_->showingSim()) d_->queueRender();
+}
+
+void ModelView::clearSimulation()
+{
+    const int was = d_->shown();
+    d_->simActive = false;
+    d_->hasSimPart = false;
+    d_->hasSimStock = false;
+    d_->simToolShown = false;
+    d_->markerShown = false;
+    d_->simPartNormals->SetInputData(vtkSmartPointer<vtkPolyData>::New());
+    d_->simStockNormals->SetInputData(vtkSmartPointer<vtkPolyData>::New());
+    d_->simFrame->Identity();
+    d_->simTitle->SetInput("");
+    d_->updateVisibility();
+    if (was != d_->shown()) fit();
+    else d_->queueRender();
+}
+
+bool ModelView::hasSimulation() const { return d_->simActive; }
 
 QImage ModelView::grabView()
 {

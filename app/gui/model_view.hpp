@@ -3,6 +3,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #pragma once
 
+#include "fresa/cam/dexel_stock.hpp"
 #include "fresa/cam/job.hpp"
 #include "fresa/core/check.hpp"
 #include "fresa/core/mesh.hpp"
@@ -10,7 +11,11 @@
 #include <QImage>
 #include <QWidget>
 
+#include <Eigen/Geometry>
+
 #include <memory>
+#include <string>
+#include <vector>
 
 namespace fresa::app {
 
@@ -66,9 +71,10 @@ public:
     /// The setup shown (-1 without a job).
     int shownSetup() const;
     /// Which scene the view draws: the opened model with its check highlighting, the plan
-    /// (falls back to the model while there is no plan), or the toolpaths of one setup
-    /// (falls back to the plan, then the model, while there is no job).
-    enum class Scene { Model, Plan, Toolpaths };
+    /// (falls back to the model while there is no plan), the toolpaths of one setup
+    /// (falls back to the plan, then the model, while there is no job), or the simulation
+    /// (falls back to the toolpaths, the plan, then the model, until setSimulationStock).
+    enum class Scene { Model, Plan, Toolpaths, Simulate };
     void setScene(Scene scene);
     /// Plan colouring: chart colours (false) or the saliency heat map with its scale (true).
     void setSaliencyColouring(bool saliency);
@@ -89,6 +95,48 @@ public:
     /// Hides the marker (e.g. when the controller is disconnected) and undoes the turn.
     void hideToolMarker();
     bool toolMarkerVisible() const;
+
+    // --- The Simulate scene ----------------------------------------------------------------
+    // Geometry comes in the stock frame (dexel_stock.hpp: rotary axis +X, x in [0, length],
+    // mm) and is drawn through the simulation frame (setSimulationFrame), which the
+    // playback sets to the current setup's work coordinates at the current A, so the part
+    // turns about X as the rotary module turns it and the tool stays upright along +Z.
+
+    /// The job's stock cylinder (mm): the scene exists from here on (camera bounds).
+    void setSimulationStock(double diameter, double length);
+    /// The verified part (stock frame) coloured by `deviation` (mm, one per part vertex;
+    /// > 0 leftover, < 0 gouge) through a diverging map with its scale: gouge red, within
+    /// +-tolerance green to white, leftover blue; saturated at +-max(5 tolerance, 0.5 mm).
+    void setSimulatedPart(const core::Mesh& part, const std::vector<double>& deviation, double tolerance);
+    void clearSimulatedPart();
+    bool hasSimulatedPart() const;
+    /// The playback stock (stock frame, mm), drawn in clay.
+    void setPlaybackStock(const core::Mesh& stock);
+    void clearPlaybackStock();
+    /// Which of the two the scene shows: the verified part (with the colour scale) or the
+    /// playback stock (with the tool).
+    enum class SimulationLayer { Part, Playback };
+    void setSimulationLayer(SimulationLayer layer);
+    SimulationLayer simulationLayer() const;
+    /// Stock frame -> drawn frame (rigid), for the part, the playback stock and the finding
+    /// marker; identity by default. Refits the camera when the frame moves the stock's box.
+    void setSimulationFrame(const Eigen::Isometry3d& stockToView);
+    /// The cutter drawn with its tip at `tip` (mm, drawn frame), along +Z: the flutes
+    /// (cutter.diameter, fluteLength; ball and bull ends rounded) and the shank up to
+    /// `stickout` mm. Shown with the playback layer.
+    void setSimulationTool(const core::Vec3& tip, const cam::SimCutter& cutter, double stickout);
+    void hideSimulationTool();
+    bool simulationToolVisible() const;
+    /// A marker (a yellow sphere with a ring) at `stockPoint` (stock frame, mm), e.g. a
+    /// verification finding's place; drawn in both layers.
+    void setFindingMarker(const core::Vec3& stockPoint);
+    void hideFindingMarker();
+    bool findingMarkerVisible() const;
+    /// The scene's title line (top left), e.g. the setup and line of the playback.
+    void setSimulationTitle(const std::string& title);
+    /// Removes the whole Simulate scene (a new job, or none).
+    void clearSimulation();
+    bool hasSimulation() const;
 
     /// Renders now and returns the view's pixels (for screenshots).
     QImage grabView();
