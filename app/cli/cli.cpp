@@ -75,12 +75,13 @@ const std::vector<Command>& commands()
         {"ports", "list the serial ports (for connecting a machine)", "fresa ports",
          "Lists the serial ports with their transport, USB VID:PID, serial number and description.",
          {}, &runPorts},
-        {"bench", "run a benchmark and print its figures", "fresa bench io|plan|job|verify|send [options]",
+        {"bench", "run a benchmark and print its figures", "fresa bench io|plan|job|verify|send|ui [options]",
          "io: reading speed (MB/s) of kitten.obj from the shared data and of a generated "
          "1M-triangle binary STL. plan: the planning phases on every shared model beside the "
          "paper's Table A.1 timings. job: drop-cutter points/s on a 148 K-triangle kitten and the whole "
          "kitten job. verify: the kitten job simulated and compared at 0.05 mm. send: streaming over a simulated 115,200-baud pty to the simulated "
-         "controller: lines/s against the link's capacity, buffer fill, sender CPU.",
+         "controller: lines/s against the link's capacity, buffer fill, sender CPU. ui: the window's event-loop "
+         "lateness while it plans the kitten in the background (needs a display: xvfb-run -a).",
          benchParams(), &runBench},
     };
     return list;

@@ -94,7 +94,37 @@ const std::vector<core::ParamInfo>& benchParams()
     return p;
 }
 
-int runBench(const std::vector<std::string>& words, const GuiLauncher&)
+namespace {
+
+/// `fresa bench ui`: the window plans the kitten in the background (seed defaults) while a
+/// 10 ms timer measures how late the UI thread answers (GuiOptions::latencyReport). Needs a
+/// display: run it under `xvfb-run -a`.
+int runBenchUi(const std::string& data, const GuiLauncher& gui)
+{
+    if (!gui) throw core::UsageError("fresa bench ui needs the GUI (this fresa was built with FRESA_BUILD_GUI=OFF)");
+    const std::filesystem::path kitten = std::filesystem::path(data) / "kitten.obj";
+    if (!std::filesystem::exists(kitten)) throw core::InputError(kitten, "not found (give the shared models with --data DIR)");
+    app::GuiOptions options;
+    options.openFile = kitten.string();
+    options.runPlan = true;
+    options.workspace = "plan";
+    options.latencyReport = true;
+    const std::filesystem::path shot =
+        std::filesystem::temp_directory_path() / ("fresa-bench-ui-" + std::to_string(::getpid()) + ".png");
+    options.screenshot = shot.string();
+    std::printf("fresa bench ui: planning %s in the window (seed defaults)\n", kitten.string().c_str());
+    std::fflush(stdout);
+    static char program[] = "fresa";
+    char* argv[] = {program, nullptr};
+    const int code = gui(1, argv, options);
+    std::error_code ignored;
+    std::filesystem::remove(shot, ignored);
+    return code;
+}
+
+} // namespace
+
+int runBench(const std::vector<std::string>& words, const GuiLauncher& gui)
 {
     const ParsedArgs args = parseArgs(words, benchParams());
     BenchParams p;
@@ -104,7 +134,8 @@ int runBench(const std::vector<std::string>& words, const GuiLauncher&)
     if (what == "job") return runBenchJob(p.data);
     if (what == "verify") return runBenchVerify(p.data);
     if (what == "send") return runBenchSend(p.lines, p.baud);
-    if (what != "io") throw core::UsageError("unknown benchmark '" + what + "'; available: io, plan, job, send");
+    if (what == "ui") return runBenchUi(p.data, gui);
+    if (what != "io") throw core::UsageError("unknown benchmark '" + what + "'; available: io, plan, job, verify, send, ui");
 
     std::printf("fresa bench io  (%d runs per case, %u hardware threads)\n", p.repeat,
                 std::max(1u, std::thread::hardware_concurrency()));

@@ -18,6 +18,7 @@ struct GuiParams {
     std::string jobSet;   ///< repeatable, like planSet
     int setup = 0;
     bool machineSim = false;
+    bool latencyReport = false;
 };
 
 const core::ParamTable<GuiParams>& guiTable()
@@ -26,15 +27,18 @@ const core::ParamTable<GuiParams>& guiTable()
         {"open", &GuiParams::open, "model file (STL, OBJ, PLY, OFF, 3MF) or project (.fresa) to open"},
         {"screenshot", &GuiParams::screenshot, "render the window to this PNG file and exit"},
         {"size", &GuiParams::size, "window size in pixels, WIDTHxHEIGHT"},
-        {"workspace", &GuiParams::workspace, "workspace to show", {"", "model", "plan", "toolpaths", "machine"}},
+        {"workspace", &GuiParams::workspace, "workspace to show", {"", "model", "plan", "toolpaths", "simulate", "machine"}},
         {"run", &GuiParams::run,
-         "run the workspace's main action and wait for it (plan; toolpaths: the plan, then the toolpaths)"},
+         "run the workspace's main action and wait for it (plan; toolpaths: the plan, then the toolpaths; "
+         "simulate: those, then the verification)"},
         {"plan-set", &GuiParams::planSet, "NAME=VALUE: a plan parameter for --run (repeatable)"},
         {"job-set", &GuiParams::jobSet, "NAME=VALUE: a job parameter for --run in the toolpaths workspace (repeatable)"},
         {"setup", &GuiParams::setup, "", 0, 999,
          "with --workspace toolpaths --run: the setup (1-based) shown for the screenshot; 0 the first"},
         {"machine-sim", &GuiParams::machineSim,
          "connect the Machine workspace to the built-in simulated controller at start"},
+        {"latency-report", &GuiParams::latencyReport,
+         "with --run --screenshot: print the UI event loop's worst lateness while the work runs"},
     };
     return t;
 }
@@ -63,6 +67,7 @@ int runGuiCommand(const std::vector<std::string>& words, const GuiLauncher& gui)
     options.runPlan = p.run;
     options.setup = p.setup;
     options.machineSim = p.machineSim;
+    options.latencyReport = p.latencyReport;
     for (const auto& [name, value] : args.flags) {
         if (name != "plan-set" && name != "job-set") continue;
         const auto eq = value.find('=');

@@ -6,16 +6,19 @@
 #include "gui/main_window.hpp"
 #include "gui/model_view.hpp"
 #include "gui/plan_panel.hpp"
+#include "gui/simulate_panel.hpp"
 
 #include "fresa/core/error.hpp"
 
 #include <QApplication>
+#include <QElapsedTimer>
 #include <QFileInfo>
 #include <QImage>
 #include <QImageWriter>
 #include <QSettings>
 #include <QTimer>
 
+#include <algorithm>
 #include <clocale>
 #include <cstdio>
 #include <filesystem>
@@ -52,6 +55,57 @@ std::string writePngAtomically(const QImage& image, const std::string& path)
 
 bool isProject(const GuiOptions& options);
 
+/// Measures how late a 10 ms timer fires on the UI thread while background work runs: the
+/// lateness is the time a user's click or repaint would wait. start() / stop() bracket
+/// the work; report() prints the figures.
+class LatencyProbe {
+public:
+    static constexpr int intervalMs = 10;
+    explicit LatencyProbe(QObject* parent) : timer_(parent)
+    {
+        timer_.setTimerType(Qt::PreciseTimer);
+        timer_.setInterval(intervalMs);
+        QObject::connect(&timer_, &QTimer::timeout, parent, [this] {
+            const qint64 now = clock_.nsecsElapsed();
+            lateness_.push_back(std::max(0.0, static_cast<double>(now - last_) * 1e-6 - intervalMs));
+            if (std::getenv("FRESA_LATENCY_TRACE") && lateness_.back() > 20)
+                std::printf("late %.1f ms at %.2f s\n", lateness_.back(), static_cast<double>(now) * 1e-9);
+            last_ = now;
+        });
+    }
+    void start()
+    {
+        lateness_.clear();
+        clock_.start();
+        last_ = 0;
+        timer_.start();
+    }
+    void stop()
+    {
+        if (!timer_.isActive()) return;
+        timer_.stop();
+        seconds_ = static_cast<double>(clock_.nsecsElapsed()) * 1e-9;
+    }
+    void report(const std::string& what) const
+    {
+        std::vector<double> sorted = lateness_;
+        std::sort(sorted.begin(), sorted.end());
+        const double worst = sorted.empty() ? 0.0 : sorted.back();
+        const double p99 = sorted.empty() ? 0.0 : sorted[std::min(sorted.size() - 1, sorted.size() * 99 / 100)];
+        std::printf("ui latency while %s: worst %.1f ms, 99th percentile %.1f ms, %zu ticks of %d ms over %.1f s "
+                    "(target: worst < 50 ms)\n",
+                    what.c_str(), worst, p99, sorted.size(), intervalMs, seconds_);
+        std::fflush(stdout);
+    }
+
+private:
+    QTimer timer_;
+    QElapsedTimer clock_;
+    qint64 last_ = 0;
+    double seconds_ = 0;
+    std::vector<double> lateness_;
+};
+
 /// Checks the scripted-mode options and applies them to the (shown) window: the plan
 /// overrides to the Plan panel, then the workspace. Returns "" or the error to print.
 std::string applyOptions(MainWindow& window, const GuiOptions& options)
@@ -67,6 +121,8 @@ std::string applyOptions(MainWindow& window, const GuiOptions& options)
     if (isProject(options) && (options.runPlan || !options.planOverrides.empty() || !options.jobOverrides.empty()))
         return "--run, --plan-set and --job-set take a model; a project brings its own parameters and results";
     if (options.runPlan && options.openFile.empty()) return "--run needs a model to open (--open FILE)";
+    if (options.latencyReport && (!options.runPlan || options.screenshot.empty()))
+        return "--latency-report needs --run and --screenshot";
     if (options.setup < 0) return "--setup: expected a setup number from 1";
     if (options.setup > 0 && !(options.runPlan && workspace == MainWindow::Workspace::Toolpaths))
         return "--setup needs --workspace toolpaths --run";
@@ -96,9 +152,16 @@ bool isProject(const GuiOptions& options)
     return QFileInfo(QString::fromStdString(options.openFile)).suffix().toLower() == QLatin1String("fresa");
 }
 
+/// --run in the Simulate workspace: the plan, the toolpaths, then the verification.
+bool runsSimulation(const GuiOptions& options)
+{
+    return options.runPlan && options.workspace == "simulate";
+}
+
+/// --run that needs toolpaths: the Toolpaths and Simulate workspaces.
 bool runsToolpaths(const GuiOptions& options)
 {
-    return options.runPlan && options.workspace == "toolpaths";
+    return options.runPlan && (options.workspace == "toolpaths" || runsSimulation(options));
 }
 
 /// Screenshot mode: show the window at the requested size, load the model (and plan it
@@ -156,17 +219,47 @@ int runScreenshot(QApplication& app, const GuiOptions& options)
         if (!notes.isEmpty()) std::fprintf(stderr, "fresa: %s\n", notes.toStdString().c_str());
         capture();
     });
+    LatencyProbe probe(&window);
+    const auto workDone = [&] {
+        if (!options.latencyReport) return;
+        probe.stop();
+        probe.report(std::string(runsToolpaths(options) ? "planning and making the toolpaths of " : "planning ") +
+                     QFileInfo(QString::fromStdString(options.openFile)).fileName().toStdString());
+    };
     QObject::connect(&window, &MainWindow::modelShown, &window, [&](const QString&) {
         if (isProject(options)) return;
+        if (options.latencyReport && options.runPlan) probe.start();
         if (runsToolpaths(options)) window.startJob();
         else if (options.runPlan) window.startPlan();
         else capture();
     });
     QObject::connect(&window, &MainWindow::planShown, &window, [&] {
-        if (!runsToolpaths(options) && !isProject(options)) capture();
+        if (!runsToolpaths(options) && !isProject(options)) {
+            workDone();
+            capture();
+        }
     });
+    QObject::connect(window.simulatePanel(), &SimulatePanel::verified, &window, [&] {
+        if (runsSimulation(options)) capture();
+    });
+    const auto simulationFailed = [&](const QString& message) {
+        if (!runsSimulation(options)) return;
+        std::fprintf(stderr, "fresa: %s: cannot verify the job: %s\n", options.openFile.c_str(),
+                     message.toStdString().c_str());
+        exitCode = 1;
+        app.exit(1);
+    };
+    QObject::connect(window.simulatePanel(), &SimulatePanel::verifyFailed, &window, simulationFailed);
+    QObject::connect(window.simulatePanel(), &SimulatePanel::prepareFailed, &window, simulationFailed);
+    QObject::connect(window.simulatePanel(), &SimulatePanel::verifyCancelled, &window,
+                     [simulationFailed] { simulationFailed(QStringLiteral("cancelled")); });
     QObject::connect(&window, &MainWindow::jobShown, &window, [&] {
         if (isProject(options)) return;
+        workDone();
+        if (runsSimulation(options)) {
+            window.simulatePanel()->verify();  // starts once the job is prepared
+            return;
+        }
         if (options.setup > 0 && !window.jobPanel()->selectSetup(options.setup - 1)) {
             std::fprintf(stderr, "fresa: --setup %d: the job has %d setups\n", options.setup,
                          window.jobPanel()->setupCount());

@@ -14,14 +14,15 @@ struct GuiOptions {
     int width = 1400;         ///< window size in pixels
     int height = 900;
     /// Workspace shown at start: "" or "model" (the mesh check), "plan", "toolpaths",
-    /// "machine".
+    /// "simulate", "machine".
     /// Another name makes runGui print an error and return 2.
     std::string workspace;
     /// After the model is open, run the plan (with the Plan panel's defaults plus
     /// `planOverrides`) and wait for it; in screenshot mode the screenshot is taken once
     /// the plan is shown. Implies workspace "plan" when `workspace` is empty. With
     /// workspace "toolpaths": the plan, then the toolpaths (the Toolpaths panel's defaults
-    /// plus `jobOverrides`), and the screenshot once they are shown. Needs `openFile`
+    /// plus `jobOverrides`), and the screenshot once they are shown; with "simulate" the
+    /// verification too (the Simulate panel's defaults). Needs `openFile`
     /// (runGui returns 2 otherwise); a plan or job that fails gives exit code 1.
     bool runPlan = false;
     /// Plan parameters as (flag name, value text), e.g. {"axis-candidates", "100"}, applied
@@ -39,6 +40,10 @@ struct GuiOptions {
     /// screenshot mode the screenshot waits for its first position report (exit code 1
     /// when the connection fails).
     bool machineSim = false;
+    /// With --run in screenshot mode: measure the UI event loop's responsiveness while the
+    /// plan (and the toolpaths) run in the background and print it on stdout: a 10 ms
+    /// timer's worst and 99th-percentile lateness (issue 7's benchmark: < 50 ms).
+    bool latencyReport = false;
 };
 
 /// Runs the Qt application. Returns the process exit code (0 ok, 1 bad input such as an

@@ -10,6 +10,7 @@
 #include "gui/param_undo.hpp"
 #include "gui/plan_panel.hpp"
 #include "gui/progress_widget.hpp"
+#include "gui/simulate_panel.hpp"
 #include "gui/text_format.hpp"
 
 #include <QAction>
@@ -99,6 +100,7 @@ const char* MainWindow::workspaceName(Workspace workspace)
     case Workspace::Model: return "model";
     case Workspace::Plan: return "plan";
     case Workspace::Toolpaths: return "toolpaths";
+    case Workspace::Simulate: return "simulate";
     case Workspace::Machine: return "machine";
     }
     return "model";
@@ -124,7 +126,8 @@ MainWindow::MainWindow(bool interactive, QWidget* parent)
     : QMainWindow(parent), interactive_(interactive), view_(new ModelView(this)), panel_(new CheckPanel(this)),
       dock_(new QDockWidget(tr("Mesh check"), this)), planPanel_(new PlanPanel(this)),
       planDock_(new QDockWidget(tr("Plan"), this)), jobPanel_(new JobPanel(findResources(resourcesError_), this)),
-      jobDock_(new QDockWidget(tr("Toolpaths"), this)), machinePanel_(new MachinePanel(interactive, this)),
+      jobDock_(new QDockWidget(tr("Toolpaths"), this)), simulatePanel_(new SimulatePanel(view_, this)),
+      simulateDock_(new QDockWidget(tr("Simulate"), this)), machinePanel_(new MachinePanel(interactive, this)),
       machineDock_(new QDockWidget(tr("Machine"), this)), progress_(new ProgressWidget(this)), statusFile_(new QLabel(this)),
       undo_(new QUndoStack(this))
 {
@@ -151,12 +154,18 @@ MainWindow::MainWindow(bool interactive, QWidget* parent)
     addDockWidget(Qt::RightDockWidgetArea, jobDock_);
     jobDock_->setMinimumWidth(300);
     tabifyDockWidget(planDock_, jobDock_);
+    simulateDock_->setObjectName(QStringLiteral("simulateDock"));
+    simulateDock_->setWidget(simulatePanel_);
+    simulateDock_->setAllowedAreas(Qt::LeftDockWidgetArea | Qt::RightDockWidgetArea);
+    addDockWidget(Qt::RightDockWidgetArea, simulateDock_);
+    simulateDock_->setMinimumWidth(300);
+    tabifyDockWidget(jobDock_, simulateDock_);
     machineDock_->setObjectName(QStringLiteral("machineDock"));
     machineDock_->setWidget(machinePanel_);
     machineDock_->setAllowedAreas(Qt::LeftDockWidgetArea | Qt::RightDockWidgetArea);
     addDockWidget(Qt::RightDockWidgetArea, machineDock_);
     machineDock_->setMinimumWidth(360);
-    tabifyDockWidget(jobDock_, machineDock_);
+    tabifyDockWidget(simulateDock_, machineDock_);
     dock_->raise();
     // The raised dock is the workspace: its scene is the one the 3D view draws.
     connect(dock_, &QDockWidget::visibilityChanged, this, [this](bool visible) {
@@ -174,8 +183,27 @@ MainWindow::MainWindow(bool interactive, QWidget* parent)
         view_->setScene(ModelView::Scene::Toolpaths);
         workspaceShown(Workspace::Toolpaths);
     });
+    connect(simulateDock_, &QDockWidget::visibilityChanged, this, [this](bool visible) {
+        if (!visible) return;
+        view_->setScene(ModelView::Scene::Simulate);
+        workspaceShown(Workspace::Simulate);
+    });
     connect(machineDock_, &QDockWidget::visibilityChanged, this, [this](bool visible) {
         if (visible) workspaceShown(Workspace::Machine);
+    });
+    // The Simulate workspace's verification shows its progress (and Cancel) in the status bar.
+    connect(simulatePanel_, &SimulatePanel::progressStarted, this,
+            [this](std::shared_ptr<QtProgress> progress, const QString& what) { progress_->track(std::move(progress), what); });
+    connect(simulatePanel_, &SimulatePanel::progressEnded, progress_, &ProgressWidget::finish);
+    const auto simulationError = [this](const QString& title, const QString& message) {
+        statusBar()->showMessage(title, 8000);
+        if (interactive_) QMessageBox::critical(this, title, message);
+    };
+    connect(simulatePanel_, &SimulatePanel::prepareFailed, this, [simulationError](const QString& message) {
+        simulationError(tr("Cannot simulate the job"), message);
+    });
+    connect(simulatePanel_, &SimulatePanel::verifyFailed, this, [simulationError](const QString& message) {
+        simulationError(tr("Verification failed"), message);
     });
     // Every parameter change is an undo step (merged while one value is typed or stepped).
     planPanel_->watch([this](const std::vector<ParamChange>& changes) { pushEdit(planPanelId, changes); });
@@ -258,11 +286,12 @@ void MainWindow::createActions()
     modeBar_->setToolButtonStyle(Qt::ToolButtonTextOnly);
     auto* modes = new QActionGroup(this);
     modes->setExclusive(true);
-    const char* const modeTitles[workspaceCount] = {"Model", "Plan", "Toolpaths", "Machine"};
+    const char* const modeTitles[workspaceCount] = {"Model", "Plan", "Toolpaths", "Simulate", "Machine"};
     const char* const modeTips[workspaceCount] = {
         "Open a model, check it and see it in its stock",
         "Choose the rotation axis, segment the model into charts and order the setups",
         "Make the roughing, finishing and rotary toolpaths and export the job folder",
+        "Simulate the whole job on the stock, play it back, and compare the result with the model",
         "Connect to the controller, jog, and stream the job"};
     for (int i = 0; i < workspaceCount; ++i) {
         if (i > 0) {
@@ -332,6 +361,7 @@ void MainWindow::createActions()
     view->addAction(dock_->toggleViewAction());
     view->addAction(planDock_->toggleViewAction());
     view->addAction(jobDock_->toggleViewAction());
+    view->addAction(simulateDock_->toggleViewAction());
     view->addAction(machineDock_->toggleViewAction());
 
     QMenu* help = menuBar()->addMenu(tr("&Help"));
@@ -429,6 +459,7 @@ void MainWindow::setWorkspace(Workspace workspace)
 {
     QDockWidget* dock = workspace == Workspace::Plan        ? planDock_
                         : workspace == Workspace::Toolpaths ? jobDock_
+                        : workspace == Workspace::Simulate  ? simulateDock_
                         : workspace == Workspace::Machine   ? machineDock_
                                                             : dock_;
     dock->show();
@@ -441,6 +472,7 @@ void MainWindow::setWorkspace(Workspace workspace)
     }
     view_->setScene(workspace == Workspace::Plan        ? ModelView::Scene::Plan
                     : workspace == Workspace::Toolpaths ? ModelView::Scene::Toolpaths
+                    : workspace == Workspace::Simulate  ? ModelView::Scene::Simulate
                                                         : ModelView::Scene::Model);
 }
 
@@ -568,6 +600,7 @@ void MainWindow::dropJob()
     jobWorker_.invalidate();
     job_.reset();
     view_->clearJob();
+    simulatePanel_->clearJob();
     jobPanel_->clearOutcome();
     updateJobPanel();
 }
@@ -636,6 +669,7 @@ void MainWindow::onJobFinished(const std::shared_ptr<JobOutcome>& outcome)
     // Aliasing pointer: the view keeps the outcome alive, not a copy of the job.
     view_->setJob(std::shared_ptr<const cam::Job>(outcome, &outcome->job), outcome->plan);
     jobPanel_->showOutcome(*outcome);  // selects setup 1, which the view then shows
+    simulatePanel_->setJob(job_);      // prepares the simulation in the background
     updateJobPanel();
     statusBar()->showMessage(tr("Toolpaths: %n setup(s)", nullptr, static_cast<int>(outcome->job.setups.size())), 8000);
     resultsChanged_ = true;

@@ -32,6 +32,7 @@ class JobPanel;
 class MachinePanel;
 class ModelView;
 class PlanPanel;
+class SimulatePanel;
 class ProgressWidget;
 
 class MainWindow final : public QMainWindow {
@@ -68,11 +69,11 @@ public:
 
     /// The workspaces, in flow order (the mode bar's order); each raises its dock and picks
     /// the view's scene (Machine keeps the scene on screen: the toolpaths when there are some).
-    enum class Workspace { Model, Plan, Toolpaths, Machine };
-    static constexpr int workspaceCount = 4;
+    enum class Workspace { Model, Plan, Toolpaths, Simulate, Machine };
+    static constexpr int workspaceCount = 5;
     void setWorkspace(Workspace workspace);
     Workspace workspace() const { return workspace_; }
-    /// "model", "plan", "toolpaths", "machine".
+    /// "model", "plan", "toolpaths", "simulate", "machine".
     static const char* workspaceName(Workspace workspace);
     static std::optional<Workspace> workspaceFromName(const std::string& name);
     PlanPanel* planPanel() const { return planPanel_; }
@@ -84,6 +85,7 @@ public:
 
     JobPanel* jobPanel() const { return jobPanel_; }
     MachinePanel* machinePanel() const { return machinePanel_; }
+    SimulatePanel* simulatePanel() const { return simulatePanel_; }
     /// Makes the toolpaths of the plan on screen with the Toolpaths panel's parameters,
     /// machine and post, in the background; without a plan, plans first with the Plan
     /// panel's parameters (planShown, then the job). Does nothing without a model, while
@@ -171,6 +173,8 @@ private:
     std::string resourcesError_;        ///< why there is no resources folder ("" when found)
     JobPanel* jobPanel_;
     QDockWidget* jobDock_;
+    SimulatePanel* simulatePanel_;
+    QDockWidget* simulateDock_;
     MachinePanel* machinePanel_;
     QDockWidget* machineDock_;
     QAction* exportAction_ = nullptr;

@@ -18,9 +18,10 @@ gtest_discover_tests(fresa_app_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300
 
 # 3. fresa_gui_workflow_tests (GoogleTest with the real window, needs a display: run under
 #    xvfb-run below): the Plan workspace's plan / cancel / stale-model flow, undo, and the
-#    project save / reopen round trip.
+#    project save / reopen round trip, and the end-to-end open -> plan -> toolpaths ->
+#    simulate -> stream flow.
 add_executable(fresa_gui_workflow_tests ${CMAKE_CURRENT_SOURCE_DIR}/main_window_gui.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/project_gui.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/project_gui.cpp ${CMAKE_CURRENT_SOURCE_DIR}/workflow_gui.cpp)
 target_link_libraries(fresa_gui_workflow_tests PRIVATE fresa_test_support fresa_gui)
 fresa_target_warnings(fresa_gui_workflow_tests)
 vtk_module_autoinit(TARGETS fresa_gui_workflow_tests MODULES ${VTK_LIBRARIES})
@@ -55,9 +56,11 @@ add_test(NAME app.gui.plan_workflow COMMAND ${xvfb} $<TARGET_FILE:fresa_gui_work
 # offscreen run of fresa_app_tests above).
 add_test(NAME app.gui.toolpaths_screenshot
   COMMAND ${xvfb} $<TARGET_FILE:fresa_app_tests> --gtest_filter=ToolpathsWorkspace.ScriptedScreenshot*)
+add_test(NAME app.gui.simulate_screenshot
+  COMMAND ${xvfb} $<TARGET_FILE:fresa_app_tests> --gtest_filter=SimulatePanel.Screenshot*)
 set_tests_properties(app.gui.screenshot_kitten app.gui.highlights_holes app.gui.unreadable_file
                      app.gui.screenshot_demo app.gui.plan_moai app.gui.plan_workflow
-                     app.gui.toolpaths_screenshot PROPERTIES
+                     app.gui.toolpaths_screenshot app.gui.simulate_screenshot PROPERTIES
   SKIP_RETURN_CODE 77
   TIMEOUT 180
   # Mesa's llvmpipe under Xvfb: software GL 4.5 core, enough for VTK's 3.2 core profile.
