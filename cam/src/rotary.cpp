@@ -10,6 +10,8 @@
 #include <limits>
 #include <iterator>
 #include <numbers>
+#include <span>
+#include <string>
 
 namespace fresa::cam {
 
@@ -39,15 +41,15 @@ Vec3 turn(const Vec3& p, double c, double s) { return {p.x(), c * p.y() - s * p.
 
 } // namespace
 
-RadialDrop::RadialDrop(const core::Mesh& mesh, double reach, int anglesPerTurn) : n_(anglesPerTurn)
+RadialDrop::RadialDrop(const core::Mesh& mesh, double reach, int anglesPerTurn) : reach_(reach), n_(anglesPerTurn)
 {
     mesh.validate("rotary target");
     if (!(reach > 0) || !std::isfinite(reach)) throw core::UsageError("radial drop: reach must be > 0 mm");
     if (anglesPerTurn < 8 || anglesPerTurn > 1000000)
         throw core::UsageError("radial drop: angles per turn must be 8..1000000, got " + std::to_string(anglesPerTurn));
     const auto tri = mesh.triangles();
-    tris_.vertices = mesh.vertices;
-    for (const auto& t : tri) tris_.addTriangle(t[0], t[1], t[2]);
+    corners_.reserve(tri.size());
+    for (const auto& t : tri) corners_.push_back({mesh.vertices[t[0]], mesh.vertices[t[1]], mesh.vertices[t[2]]});
 
     // Each triangle's angles: the A at which some point of it is within `reach` of the
     // half-plane y' = 0, z' > 0 over which the tool stands. A point at polar angle phi
@@ -60,7 +62,7 @@ RadialDrop::RadialDrop(const core::Mesh& mesh, double reach, int anglesPerTurn) 
     for (std::size_t t = 0; t < tri.size(); ++t) {
         std::array<Eigen::Vector2d, 3> q;
         for (int k = 0; k < 3; ++k) {
-            const Vec3& v = tris_.vertices[tri[t][static_cast<std::size_t>(k)]];
+            const Vec3& v = mesh.vertices[tri[t][static_cast<std::size_t>(k)]];
             q[static_cast<std::size_t>(k)] = {v.y(), v.z()};
         }
         const double rhoMin = distanceToOrigin2d(q[0], q[1], q[2]);
@@ -112,34 +114,52 @@ DropCutter RadialDrop::build(const std::vector<std::uint32_t>& members, double a
     core::Mesh m;
     m.vertices.reserve(3 * members.size());
     for (const auto t : members) {
-        const auto f = tris_.face(t);
-        const auto i0 = m.addVertex(turn(tris_.vertices[f[0]], c, s));
-        const auto i1 = m.addVertex(turn(tris_.vertices[f[1]], c, s));
-        const auto i2 = m.addVertex(turn(tris_.vertices[f[2]], c, s));
+        const TriangleCorners& tc = corners_[t];
+        const auto i0 = m.addVertex(turn(tc.a, c, s));
+        const auto i1 = m.addVertex(turn(tc.b, c, s));
+        const auto i2 = m.addVertex(turn(tc.c, c, s));
         m.addTriangle(i0, i1, i2);
     }
     return DropCutter(m);
 }
 
-DropCutter RadialDrop::at(int j) const
+std::span<const std::uint32_t> RadialDrop::membersOf(int j) const
 {
+    if (j < 0 || j >= n_)
+        throw core::UsageError("radial drop: angle index " + std::to_string(j) + " is not in 0.." + std::to_string(n_ - 1));
     const std::size_t b = start_[static_cast<std::size_t>(j)], e = start_[static_cast<std::size_t>(j) + 1];
-    const std::vector<std::uint32_t> members(members_.begin() + static_cast<long>(b), members_.begin() + static_cast<long>(e));
-    return build(members, 2 * kPi * j / n_);
+    return {members_.data() + b, e - b};
 }
 
-DropCutter RadialDrop::between(int j, double frac) const
+std::vector<std::uint32_t> RadialDrop::membersBetween(int j) const
 {
-    const int j2 = (j + 1) % n_;
-    const auto range = [&](int k) {
-        return std::pair(members_.begin() + static_cast<long>(start_[static_cast<std::size_t>(k)]),
-                         members_.begin() + static_cast<long>(start_[static_cast<std::size_t>(k) + 1]));
-    };
-    const auto [b1, e1] = range(j);
-    const auto [b2, e2] = range(j2);
+    const auto m1 = membersOf(j), m2 = membersOf((j + 1) % n_);
     std::vector<std::uint32_t> members;
-    std::set_union(b1, e1, b2, e2, std::back_inserter(members)); // both lists are sorted
-    return build(members, 2 * kPi * (j + frac) / n_);
+    members.reserve(m1.size() + m2.size());
+    std::set_union(m1.begin(), m1.end(), m2.begin(), m2.end(), std::back_inserter(members)); // both lists are sorted
+    return members;
+}
+
+DropCutter RadialDrop::at(int j) const
+{
+    const auto m = membersOf(j);
+    return build(std::vector<std::uint32_t>(m.begin(), m.end()), 2 * kPi * j / n_);
+}
+
+DropCutter RadialDrop::between(int j, double frac) const { return build(membersBetween(j), 2 * kPi * (j + frac) / n_); }
+
+// The angle is formed exactly as at() and between() form it, so the turned vertices are the
+// same numbers.
+LineDropCutter RadialDrop::lineAt(int j, std::span<const double> xs) const
+{
+    const double a = 2 * kPi * j / n_;
+    return LineDropCutter(corners_, membersOf(j), std::cos(a), std::sin(a), reach_, xs);
+}
+
+LineDropCutter RadialDrop::lineBetween(int j, double frac, std::span<const double> xs) const
+{
+    const double a = 2 * kPi * (j + frac) / n_;
+    return LineDropCutter(corners_, membersBetween(j), std::cos(a), std::sin(a), reach_, xs);
 }
 
 const core::ParamTable<RotaryParams>& rotaryParamTable()
@@ -217,20 +237,22 @@ RotaryResult runRotaryFinishing(const RotaryInput& in, const RotaryParams& param
     const std::size_t total = static_cast<std::size_t>(r.turns) * n + 1;
     std::vector<double> tip(total, 0.0);
     const auto xOf = [&](double k) { return in.x0 + (in.x1 - in.x0) * k / double(total - 1); };
-    const auto tipAt = [&](const DropCutter& dt, const DropCutter* dr, double x) {
+    // Every query of one angle lies on y = 0 of the turned frame: line indexes (the same
+    // answers as a DropCutter per angle, bit for bit, without building a 2-D grid).
+    const auto tipAt = [&](LineDropCutter& dt, LineDropCutter* dr, double x) {
         double z = std::max(in.floor, holderFloor(x));
-        z = std::max(z, dt.drop(in.cutter, x, 0.0, z));
-        for (const auto& p : in.above) z = std::max(z, dt.drop(p.cutter, x, 0.0, z + p.offset) - p.offset);
-        if (dr) z = std::max(z, dr->drop(shankDisc, x, 0.0, -kInf) - in.fluteLength);
+        z = std::max(z, dt.drop(in.cutter, x, z));
+        for (const auto& p : in.above) z = std::max(z, dt.drop(p.cutter, x, z + p.offset) - p.offset);
+        if (dr) z = std::max(z, dr->drop(shankDisc, x, -kInf) - in.fluteLength);
         return z;
     };
     const int block = 64;
     for (int j0 = 0; j0 < n; j0 += block) {
         const int j1 = std::min(n, j0 + block);
         tbb::parallel_for(j0, j1, [&](int j) {
-            const DropCutter dt = target.at(j);
-            std::unique_ptr<DropCutter> dr;
-            if (rest) dr = std::make_unique<DropCutter>(rest->at(j));
+            LineDropCutter dt = target.lineAt(j);
+            std::unique_ptr<LineDropCutter> dr;
+            if (rest) dr = std::make_unique<LineDropCutter>(rest->lineAt(j));
             for (std::size_t k = static_cast<std::size_t>(j); k < total; k += static_cast<std::size_t>(n))
                 tip[k] = tipAt(dt, dr.get(), xOf(double(k)));
         });
@@ -250,12 +272,16 @@ RotaryResult runRotaryFinishing(const RotaryInput& in, const RotaryParams& param
         if (!byAngle[static_cast<std::size_t>(j)].empty()) flagged.push_back(j);
     tbb::parallel_for(std::size_t(0), flagged.size(), [&](std::size_t fi) {
         const int j = flagged[fi];
+        const auto& ks = byAngle[static_cast<std::size_t>(j)];
+        std::vector<double> xs(ks.size());
         for (int q = 1; q <= 3; ++q) {
-            const DropCutter dt = target.between(j, q / 4.0);
-            std::unique_ptr<DropCutter> dr;
-            if (rest) dr = std::make_unique<DropCutter>(rest->between(j, q / 4.0));
-            for (const std::size_t k : byAngle[static_cast<std::size_t>(j)])
-                sub[k][static_cast<std::size_t>(q - 1)] = tipAt(dt, dr.get(), xOf(double(k) + q / 4.0));
+            // Only the triangles near these X (ascending with k) are turned and indexed.
+            for (std::size_t i = 0; i < ks.size(); ++i) xs[i] = xOf(double(ks[i]) + q / 4.0);
+            LineDropCutter dt = target.lineBetween(j, q / 4.0, xs);
+            std::unique_ptr<LineDropCutter> dr;
+            if (rest) dr = std::make_unique<LineDropCutter>(rest->lineBetween(j, q / 4.0, xs));
+            for (std::size_t i = 0; i < ks.size(); ++i)
+                sub[ks[i]][static_cast<std::size_t>(q - 1)] = tipAt(dt, dr.get(), xs[i]);
         }
     });
     progress.report(0.9, "rotary: refinement");

@@ -13,13 +13,14 @@
 // of the tip from the rotary axis. RadialDrop computes it for N angles per turn,
 // A_j = j 360/N: per angle it gathers the triangles that can touch the tool's footprint
 // (those within `reach` of the half-plane the tool stands over, found from each triangle's
-// angular extent about X and its distance to the axis), turns them by A_j and builds a
-// DropCutter over them alone.
+// angular extent about X and its distance to the axis), turns them by A_j and indexes them
+// along X alone (LineDropCutter, radial_index.hpp: every query of one angle lies on y = 0
+// of the turned frame, so no 2-D grid is built; the answers are DropCutter's, bit for bit).
 //
 // Path. A spiral: sample k at A = k 360/N (degrees, cumulative: A keeps turning one way, no
 // reversal, no backlash), X = x0 + (x1 - x0) k / (n N) over n turns, n from the stepover
 // that leaves the scallop height (scallopStepover, for a flat surface along X). The samples
-// at one angle index j come from one DropCutter, so each index is built once. Runs of
+// at one angle index j come from one line index, so each index is built once. Runs of
 // samples whose height is linear in k within `tolerance` are merged (X and A are linear in
 // k, so the merged move is the same helix); the merged line may pass above a sample by
 // the tolerance and below it by half the tolerance (a chord's sag on a convex surface). Between samples the tool moves on a straight
@@ -36,6 +37,7 @@
 #pragma once
 
 #include "fresa/cam/drop_cutter.hpp"
+#include "fresa/cam/radial_index.hpp"
 #include "fresa/cam/toolpath.hpp"
 #include "fresa/core/mesh.hpp"
 #include "fresa/core/params.hpp"
@@ -43,6 +45,7 @@
 
 #include <cstddef>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -66,14 +69,28 @@ public:
     /// of them when the angle step is at most 2 reach / radius, which the constructor's
     /// caller ensures: see runRotaryFinishing).
     DropCutter between(int j, double frac) const;
+    /// The same triangles as at(j), as a line index (radial_index.hpp) for cutters of radius
+    /// <= reach centred on y = 0: lineAt(j).drop(cutter, x, floor) ==
+    /// at(j).drop(cutter, x, 0, floor) bit for bit, without building a 2-D grid. `xs` (mm,
+    /// ascending, optional): the only X positions that will be queried (fewer triangles
+    /// are turned and packed). The index refers to this RadialDrop's triangles: it must not
+    /// outlive it; one index serves one thread.
+    LineDropCutter lineAt(int j, std::span<const double> xs = {}) const;
+    /// The same as between(j, frac), as a line index (see lineAt).
+    LineDropCutter lineBetween(int j, double frac, std::span<const double> xs = {}) const;
     /// How many triangles at(j) holds.
     std::size_t triangleCount(int j) const;
+    /// The reach given to the constructor (mm).
+    double reach() const noexcept { return reach_; }
 
 private:
     DropCutter build(const std::vector<std::uint32_t>& members, double angleRad) const;
-    core::Mesh tris_;                       ///< fan-triangulated copy, stock frame
+    std::span<const std::uint32_t> membersOf(int j) const;
+    std::vector<std::uint32_t> membersBetween(int j) const;
+    std::vector<TriangleCorners> corners_;  ///< the mesh's fan triangles, stock frame
     std::vector<std::size_t> start_;        ///< CSR over angle indices
     std::vector<std::uint32_t> members_;    ///< triangle indices per angle index
+    double reach_ = 0;
     int n_ = 0;
 };
 
