@@ -1,6 +1,10 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "gui/background_jobs.hpp"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include "fresa/core/error.hpp"
 #include "fresa/core/progress.hpp"
 
@@ -26,6 +30,28 @@ void BackgroundJobs::reapFinishedJobs()
     });
 }
 
+void lowerThisThreadsPriority()
+{
+    // Linux keeps a nice value per thread (setpriority on the thread id); raising it needs no
+    // privilege. Failure only means the work competes with the UI as before.
+    const auto tid = static_cast<id_t>(::syscall(SYS_gettid));
+    const int now = ::getpriority(PRIO_PROCESS, tid);
+    if (now < backgroundNice) (void)::setpriority(PRIO_PROCESS, tid, backgroundNice);
+}
+
+BackgroundPriority::BackgroundPriority()
+{
+    lowerThisThreadsPriority();
+    observe(true);  // this thread's arena: the TBB workers that run its loops
+}
+
+BackgroundPriority::~BackgroundPriority() { observe(false); }
+
+void BackgroundPriority::on_scheduler_entry(bool isWorker)
+{
+    if (isWorker) lowerThisThreadsPriority();
+}
+
 std::shared_ptr<QtProgress> BackgroundJobs::start(Work work)
 {
     reapFinishedJobs();
@@ -36,6 +62,10 @@ std::shared_ptr<QtProgress> BackgroundJobs::start(Work work)
     active_ = id;
     auto done = std::make_shared<std::atomic<bool>>(false);
     std::thread thread([work = std::move(work), progress, id, done] {
+        // Background work yields the CPU to the UI thread (issue 7: the UI stays responsive
+        // while planning on a 2-core machine): this thread, and every TBB worker that joins
+        // its parallel loops, runs at a lower priority.
+        BackgroundPriority lower;
         work(*progress, id);
         done->store(true);
     });

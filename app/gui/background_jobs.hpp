@@ -7,6 +7,8 @@
 
 #include "gui/progress_widget.hpp"
 
+#include <tbb/task_scheduler_observer.h>
+
 #include <QMetaObject>
 #include <QString>
 
@@ -18,6 +20,21 @@
 #include <vector>
 
 namespace fresa::app {
+
+/// The nice value of background work in the GUI process (the UI thread stays at 0).
+inline constexpr int backgroundNice = 10;
+/// Lowers the calling thread's CPU priority to backgroundNice (never raises it).
+void lowerThisThreadsPriority();
+
+/// While it lives on a worker thread: that thread and every TBB worker thread entering its
+/// arena (its parallel loops) run at backgroundNice. The UI thread's event loop then wins
+/// the CPU whenever it has something to do, however many cores the plan keeps busy.
+class BackgroundPriority final : public tbb::task_scheduler_observer {
+public:
+    BackgroundPriority();
+    ~BackgroundPriority() override;
+    void on_scheduler_entry(bool isWorker) override;
+};
 
 /// Not thread-safe: every member is called on the owner's (UI) thread. Only the job
 /// function runs on the worker thread; it gets the job's progress and request id and must

@@ -228,10 +228,17 @@ int runScreenshot(QApplication& app, const GuiOptions& options)
     };
     QObject::connect(&window, &MainWindow::modelShown, &window, [&](const QString&) {
         if (isProject(options)) return;
-        if (options.latencyReport && options.runPlan) probe.start();
-        if (runsToolpaths(options)) window.startJob();
-        else if (options.runPlan) window.startPlan();
-        else capture();
+        const auto run = [&] {
+            if (options.latencyReport) probe.start();
+            if (runsToolpaths(options)) window.startJob();
+            else window.startPlan();
+        };
+        if (!options.runPlan) capture();
+        // The latency figure is about the UI while the work runs: the model's first frames
+        // (the view's first render of a large mesh, which a user waits for anyway) are drawn
+        // before the work and the measurement start.
+        else if (options.latencyReport) QTimer::singleShot(1000, &window, run);
+        else run();
     });
     QObject::connect(&window, &MainWindow::planShown, &window, [&] {
         if (!runsToolpaths(options) && !isProject(options)) {

@@ -5,9 +5,11 @@
 #include "gui/param_editors.hpp"
 #include "gui/swatch.hpp"
 #include "gui/text_format.hpp"
+#include "gui/tool_library_dialog.hpp"
 
 #include "fresa/core/error.hpp"
 #include "fresa/machine/profile.hpp"
+#include "fresa/machine/tool_library.hpp"
 
 #include <QCheckBox>
 #include <QColor>
@@ -24,7 +26,9 @@
 #include <QLocale>
 #include <QPainter>
 #include <QPixmap>
+#include <QMessageBox>
 #include <QPushButton>
+#include <QStandardPaths>
 #include <QScrollArea>
 #include <QSignalBlocker>
 #include <QSpinBox>
@@ -106,6 +110,18 @@ JobPanel::JobPanel(const std::filesystem::path& resources, QWidget* parent)
     machineRows->setFieldGrowthPolicy(QFormLayout::AllNonFixedFieldsGrow);
     machineRows->addRow(tr("Machine"), machine_);
     machineRows->addRow(tr("Post"), post_);
+    // The tool library: which file, and its editor.
+    toolLibrary_ = new QLabel(this);
+    toolLibrary_->setObjectName(QStringLiteral("toolLibraryLabel"));
+    auto* editTools = new QPushButton(tr("Edit…"), this);
+    editTools->setObjectName(QStringLiteral("editToolsButton"));
+    editTools->setToolTip(tr("Edit the cutters, holders and feeds and speeds; saved as your own tool library"));
+    connect(editTools, &QPushButton::clicked, this, [this] { editToolLibrary(); });
+    auto* toolsRow = new QHBoxLayout;
+    toolsRow->addWidget(toolLibrary_, 1);
+    toolsRow->addWidget(editTools);
+    machineRows->addRow(tr("Tools"), toolsRow);
+    updateToolLibraryLabel();
 
     // Parameters, one group per table.
     auto* form = new QWidget;
@@ -235,6 +251,43 @@ bool JobPanel::setValue(const std::string& name, const std::string& text)
 }
 
 void JobPanel::resetToDefaults() { editors_.resetToDefaults(); }
+
+std::filesystem::path JobPanel::userToolLibrary()
+{
+    return std::filesystem::path(QStandardPaths::writableLocation(QStandardPaths::AppConfigLocation).toStdString()) /
+           "tools.json";
+}
+
+std::filesystem::path JobPanel::toolLibraryPath() const
+{
+    const std::filesystem::path user = userToolLibrary();
+    std::error_code ec;
+    if (std::filesystem::exists(user, ec)) return user;
+    return resources_ / "tools" / "tools.json";
+}
+
+void JobPanel::updateToolLibraryLabel()
+{
+    const std::filesystem::path path = toolLibraryPath();
+    const bool own = path == userToolLibrary();
+    toolLibrary_->setText(own ? tr("your library (%1)").arg(qs(path.filename().string())) : tr("shipped library"));
+    toolLibrary_->setToolTip(qs(path.string()));
+}
+
+bool JobPanel::editToolLibrary()
+{
+    machine::ToolLibrary library;
+    try {
+        library = machine::loadToolLibrary(toolLibraryPath());
+    } catch (const core::Error& e) {
+        QMessageBox::critical(this, tr("Cannot open the tool library"), QString::fromStdString(e.what()));
+        return false;
+    }
+    ToolLibraryDialog dialog(std::move(library), userToolLibrary(), this);
+    const bool saved = dialog.exec() == QDialog::Accepted;
+    updateToolLibraryLabel();
+    return saved;
+}
 
 void JobPanel::watch(ParamEdited onEdited)
 {

@@ -77,6 +77,13 @@ public:
     /// "" (the machine's default) or a gcode::dialectName; throws core::UsageError otherwise.
     void setPost(const std::string& name);
     const std::filesystem::path& resources() const { return resources_; }
+    /// The tool library the toolpaths use: the user's (userToolLibrary()) once it exists,
+    /// else the shipped resources/tools/tools.json.
+    std::filesystem::path toolLibraryPath() const;
+    /// Where the tool library editor saves: <config>/Fresa/tools.json (QStandardPaths).
+    static std::filesystem::path userToolLibrary();
+    /// Opens the tool library editor on the current library (modal). True when saved.
+    bool editToolLibrary();
 
     /// Enables Make toolpaths (a model is open, nothing runs) and Export (a job is shown,
     /// nothing runs). `planning`: the plan that the toolpaths need runs first.
@@ -101,8 +108,10 @@ Q_SIGNALS:
 
 private:
     void showOperations(int setup);
+    void updateToolLibraryLabel();
 
     std::filesystem::path resources_;
+    QLabel* toolLibrary_ = nullptr;
     ParamEdited onEdited_;
     std::string shownMachine_, shownPost_;  ///< last reported (watch)
     bool quiet_ = false;

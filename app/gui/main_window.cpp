@@ -635,7 +635,7 @@ bool MainWindow::makeJobRequest(JobRequest& request, const std::string& machineN
             request.params = jobPanel_->params();
         }
         request.machine = machine::loadProfileByName(machineName, jobPanel_->resources());
-        request.tools = machine::loadToolLibrary(jobPanel_->resources() / "tools" / "tools.json");
+        request.tools = machine::loadToolLibrary(jobPanel_->toolLibraryPath());
         request.dialect = post ? *post : gcode::parseDialect(request.machine.post);
     } catch (const core::Error& e) {
         const QString message = QString::fromStdString(e.what());

@@ -3,6 +3,7 @@
 #include "fresa/machine/tool_library.hpp"
 
 #include "fresa/core/error.hpp"
+#include "fresa/core/io.hpp"
 
 #include "json_reader.hpp"
 
@@ -15,6 +16,7 @@
 #include <initializer_list>
 #include <iterator>
 #include <set>
+#include <unistd.h>
 
 namespace fresa::machine {
 
@@ -162,6 +164,77 @@ ToolLibrary loadToolLibrary(const fs::path& path)
         lib.tools.push_back(std::move(t));
     }
     return lib;
+}
+
+std::string toolLibraryJson(const ToolLibrary& library)
+{
+    using ordered = nlohmann::ordered_json;
+    ordered doc;
+    doc["format"] = "fresa-tools";
+    doc["version"] = 1;
+    doc["notes"] = library.notes;
+    ordered tools = ordered::array();
+    for (const Tool& t : library.tools) {
+        ordered j;
+        j["id"] = t.id;
+        j["name"] = t.name;
+        j["type"] = toolTypeName(t.type);
+        j["diameter"] = t.diameter;
+        if (t.type == ToolType::Bull) j["corner_radius"] = t.cornerRadius;
+        j["flute_length"] = t.fluteLength;
+        j["overall_length"] = t.overallLength;
+        j["stickout"] = t.stickout;
+        j["shank_diameter"] = t.shankDiameter;
+        j["flutes"] = t.flutes;
+        j["holder_diameter"] = t.holderDiameter;
+        j["holder_length"] = t.holderLength;
+        ordered materials = ordered::object();
+        std::vector<const MaterialCutting*> sorted;
+        for (const MaterialCutting& m : t.cutting) sorted.push_back(&m);
+        std::sort(sorted.begin(), sorted.end(), [](auto* a, auto* b) { return a->material < b->material; });
+        for (const MaterialCutting* m : sorted)
+            materials[m->material] = {{"rpm", m->data.rpm},
+                                      {"chip_load", m->data.chipLoad},
+                                      {"stepdown", m->data.stepdown},
+                                      {"stepover", m->data.stepover}};
+        j["materials"] = materials;
+        tools.push_back(std::move(j));
+    }
+    doc["tools"] = std::move(tools);
+    return doc.dump(2) + "\n";
+}
+
+void saveToolLibrary(const ToolLibrary& library, const fs::path& path)
+{
+    const std::string text = toolLibraryJson(library);
+    // The loader is the one definition of a valid library: check the text with it first.
+    fs::path check = path;
+    check += ".check-" + std::to_string(::getpid());
+    {
+        std::ofstream out(check, std::ios::binary | std::ios::trunc);
+        if (!out) throw core::OutputError(path, "cannot write beside it (" + check.string() + ")");
+        out << text;
+        if (!out.flush()) throw core::OutputError(path, "cannot write beside it (" + check.string() + ")");
+    }
+    struct Remove {
+        fs::path p;
+        ~Remove()
+        {
+            std::error_code ignored;
+            fs::remove(p, ignored);
+        }
+    } remove{check};
+    try {
+        (void)loadToolLibrary(check);
+    } catch (const core::InputError& e) {
+        // Name the library, not the scratch file.
+        std::string message = e.what();
+        const std::string scratch = check.string();
+        for (auto at = message.find(scratch); at != std::string::npos; at = message.find(scratch))
+            message.replace(at, scratch.size(), path.string());
+        throw core::InputError(message + " (the library was not saved)");
+    }
+    core::writeFileAtomically(path, text);
 }
 
 } // namespace fresa::machine

@@ -162,3 +162,86 @@ TEST(ToolLibrary, SyntaxErrorAndMissingFile)
     EXPECT_NE(msg.find("t.json: line 2: column 21: invalid JSON"), std::string::npos) << msg;
     EXPECT_NE(loadError(dir / "absent.json").find("cannot open the file"), std::string::npos);
 }
+
+namespace {
+
+bool sameTool(const Tool& a, const Tool& b)
+{
+    if (a.id != b.id || a.name != b.name || a.type != b.type || a.diameter != b.diameter ||
+        a.cornerRadius != b.cornerRadius || a.fluteLength != b.fluteLength || a.overallLength != b.overallLength ||
+        a.stickout != b.stickout || a.shankDiameter != b.shankDiameter || a.flutes != b.flutes ||
+        a.holderDiameter != b.holderDiameter || a.holderLength != b.holderLength || a.cutting.size() != b.cutting.size())
+        return false;
+    for (std::size_t i = 0; i < a.cutting.size(); ++i) {
+        const auto &x = a.cutting[i], &y = b.cutting[i];
+        if (x.material != y.material || x.data.rpm != y.data.rpm || x.data.chipLoad != y.data.chipLoad ||
+            x.data.stepdown != y.data.stepdown || x.data.stepover != y.data.stepover)
+            return false;
+    }
+    return true;
+}
+
+} // namespace
+
+TEST(ToolLibrary, SavedLibraryLoadsBackEqualAndSavingIsStable)
+{
+    const ToolLibrary shipped = loadToolLibrary(shippedTools());
+    TempDir dir;
+    const fs::path file = dir / "tools.json";
+    saveToolLibrary(shipped, file);
+    const ToolLibrary back = loadToolLibrary(file);
+    ASSERT_EQ(back.tools.size(), shipped.tools.size());
+    for (std::size_t i = 0; i < back.tools.size(); ++i) EXPECT_TRUE(sameTool(back.tools[i], shipped.tools[i])) << i;
+    EXPECT_EQ(back.notes, shipped.notes);
+    EXPECT_EQ(toolLibraryJson(back), toolLibraryJson(shipped));
+    // An edit survives the round trip, a bull keeps its corner radius.
+    ToolLibrary edited = shipped;
+    edited.tools[0].diameter = 3.175;
+    edited.tools[0].shankDiameter = 3.175;
+    Tool bull = edited.tools[0];
+    bull.id = 77;
+    bull.name = "Bull 3.175 r0.5";
+    bull.type = ToolType::Bull;
+    bull.cornerRadius = 0.5;
+    edited.tools.push_back(bull);
+    saveToolLibrary(edited, file);
+    const ToolLibrary again = loadToolLibrary(file);
+    EXPECT_EQ(again.tools[0].diameter, 3.175);
+    ASSERT_NE(again.find(77), nullptr);
+    EXPECT_TRUE(sameTool(*again.find(77), bull));
+}
+
+TEST(ToolLibrary, ALibraryTheLoaderWouldRefuseIsNeverWritten)
+{
+    const ToolLibrary shipped = loadToolLibrary(shippedTools());
+    TempDir dir;
+    const fs::path file = dir / "tools.json";
+    saveToolLibrary(shipped, file);
+    const std::string before = [&] {
+        std::ifstream in(file, std::ios::binary);
+        return std::string(std::istreambuf_iterator<char>(in), {});
+    }();
+    ToolLibrary bad = shipped;
+    bad.tools[1].id = bad.tools[0].id;  // duplicate id
+    try {
+        saveToolLibrary(bad, file);
+        ADD_FAILURE() << "no error";
+    } catch (const fresa::core::InputError& e) {
+        const std::string m = e.what();
+        EXPECT_NE(m.find("duplicate tool id"), std::string::npos) << m;
+        EXPECT_NE(m.find(file.string()), std::string::npos) << m;   // names the library
+        EXPECT_EQ(m.find(".check-"), std::string::npos) << m;        // not the scratch file
+        EXPECT_NE(m.find("not saved"), std::string::npos) << m;
+    }
+    bad = shipped;
+    bad.tools[0].cutting[0].data.chipLoad = 10;  // beyond diameter/2
+    EXPECT_THROW(saveToolLibrary(bad, file), fresa::core::InputError);
+    const std::string after = [&] {
+        std::ifstream in(file, std::ios::binary);
+        return std::string(std::istreambuf_iterator<char>(in), {});
+    }();
+    EXPECT_EQ(after, before);
+    std::size_t entries = 0;
+    for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir.path())) ++entries;
+    EXPECT_EQ(entries, 1u);  // no scratch or temporary file left
+}

@@ -77,4 +77,14 @@ double feedRate(const Tool& tool, const CuttingData& data);
 /// \throws core::InputError (file unreadable, JSON syntax with line/column, schema fault with JSON path)
 ToolLibrary loadToolLibrary(const std::filesystem::path& path);
 
+/// The library as tools.json text (the format above, keys in a stable order, numbers in their
+/// shortest exact form): what saveToolLibrary writes and loadToolLibrary reads back equal.
+std::string toolLibraryJson(const ToolLibrary& library);
+
+/// Writes `library` to `path` atomically, after checking it with loadToolLibrary's own rules
+/// on the text about to be written: a library the loader would refuse is never written.
+/// \throws core::InputError naming `path` and the JSON path of the fault (nothing written),
+///         core::OutputError when the file cannot be written.
+void saveToolLibrary(const ToolLibrary& library, const std::filesystem::path& path);
+
 } // namespace fresa::machine
