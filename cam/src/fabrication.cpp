@@ -1,0 +1,847 @@
+// Fresa — fabrication sequence (seed A.3.5): embedding, chart order, chained exact booleans.
+// SPDX-License-Identifier: GPL-3.0-or-later
+//
+// The only translation unit of this step that includes CGAL (ARCHITECTURE.md: keep its
+// heavy headers in few files). The booleans run on Surface_mesh with the Epeck kernel in
+// the stock frame, so the exact intersection points of one operation are the input of the
+// next (issue 3: "keep exact points between the operations"); only the outputs are
+// rounded to double, once per mesh, when converted to the setup frames.
+#include "fresa/cam/fabrication.hpp"
+
+#include "fresa/cam/visibility.hpp"
+#include "fresa/core/error.hpp"
+#include "fresa/core/io.hpp"
+
+#include <CGAL/Exact_predicates_exact_constructions_kernel.h>
+#include <CGAL/Polygon_mesh_processing/corefinement.h>
+#include <CGAL/Random.h>
+#include <CGAL/Surface_mesh.h>
+
+#include <nlohmann/json.hpp>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <map>
+#include <numbers>
+
+namespace fresa::cam {
+
+const core::ParamTable<FabricationParams>& fabricationParamTable()
+{
+    static const core::ParamTable<FabricationParams> table{
+        {"wall-angle", &FabricationParams::wallAngle, "deg", 1.0, 60.0,
+         "angle between the tilted walls near a chart's boundary and the milling direction (seed A.3.5: 25)"},
+        {"first-layer-offset", &FabricationParams::firstLayerOffset, "mm", 0.0, 100.0,
+         "width of the tilted band around each chart before the walls step (seed: 3)"},
+        {"step-width", &FabricationParams::stepWidth, "mm", 0.1, 100.0,
+         "tread of each step of the walls beyond the tilted band (seed: 5)"},
+        {"step-height", &FabricationParams::stepHeight, "mm", 0.1, 1000.0,
+         "riser of each step of the walls beyond the tilted band (seed: 15)"},
+        {"fab-resolution", &FabricationParams::resolution, "mm", 0.05, 5.0,
+         "grid spacing of the embedded shapes; the stock/target meshes are exact to about this"},
+        {"protect-margin", &FabricationParams::protectMargin, "mm", 0.0, 100.0,
+         "air closer than this to a chart milled later is not cleared (it protects that chart)"},
+        {"clear-air", &FabricationParams::clearAir,
+         "clear the material beside the model down to the rotation axis (off: the seed's walls only)"},
+        {"stock-segments", &FabricationParams::stockSegments, "", 16, 4096,
+         "polygon sides of the stock cylinder mesh"},
+        {"fab-end-setups", &FabricationParams::endSetups, "add the two end setups after the sides"},
+        {"fab-bottom-first", &FabricationParams::bottomFirst, "mill the bottom end (x = 0) before the top end"}};
+    return table;
+}
+
+namespace {
+
+using core::Vec3;
+using Kernel = CGAL::Exact_predicates_exact_constructions_kernel;
+using EPoint = Kernel::Point_3;
+using ESurface = CGAL::Surface_mesh<EPoint>;
+namespace PMP = CGAL::Polygon_mesh_processing;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+std::string fmt(double v, int decimals = 2)
+{
+    const double s = std::pow(10.0, decimals);
+    return core::formatNumber(std::round(v * s) / s);
+}
+
+Eigen::Matrix3d rotX(double deg)
+{
+    const double c = std::cos(deg * kDeg), s = std::sin(deg * kDeg);
+    Eigen::Matrix3d r;
+    r << 1, 0, 0, 0, c, -s, 0, s, c;
+    return r;
+}
+
+/// Signed volume of a closed triangle/polygon mesh (divergence theorem, fan triangles).
+double meshVolume(const core::Mesh& m)
+{
+    double v = 0;
+    for (std::size_t f = 0; f < m.faceCount(); ++f) {
+        const auto idx = m.face(f);
+        const Vec3& a = m.vertices[idx[0]];
+        for (std::size_t k = 1; k + 1 < idx.size(); ++k)
+            v += a.dot(m.vertices[idx[k]].cross(m.vertices[idx[k + 1]]));
+    }
+    return v / 6.0;
+}
+
+ESurface toExact(const core::Mesh& m)
+{
+    ESurface out;
+    std::vector<ESurface::Vertex_index> vi(m.vertexCount());
+    for (std::size_t i = 0; i < m.vertexCount(); ++i) {
+        const Vec3& p = m.vertices[i];
+        vi[i] = out.add_vertex(EPoint(p.x(), p.y(), p.z()));
+    }
+    for (std::size_t f = 0; f < m.faceCount(); ++f) {
+        const auto idx = m.face(f);
+        for (std::size_t k = 1; k + 1 < idx.size(); ++k)
+            if (out.add_face(vi[idx[0]], vi[idx[k]], vi[idx[k + 1]]) == ESurface::null_face())
+                throw core::InputError("fabrication: internal mesh is not an oriented 2-manifold at face " +
+                                       std::to_string(f));
+    }
+    return out;
+}
+
+/// Rounds to double and maps by p -> rot p + off (setup frame).
+core::Mesh fromExact(const ESurface& m, const Eigen::Matrix3d& rot, const Vec3& off)
+{
+    core::Mesh out;
+    out.reserve(m.number_of_vertices(), m.number_of_faces());
+    std::vector<core::Index> index(m.num_vertices(), 0);
+    core::Index next = 0;
+    for (const auto v : m.vertices()) {
+        const EPoint& p = m.point(v);
+        index[static_cast<std::size_t>(v)] = next++;
+        // Round the exact value (not the lazy interval, whose midpoint depends on what was
+        // evaluated before): the nearest double, the same on every run.
+        const Vec3 q(CGAL::to_double(CGAL::exact(p.x())), CGAL::to_double(CGAL::exact(p.y())),
+                     CGAL::to_double(CGAL::exact(p.z())));
+        out.addVertex(rot * q + off);
+    }
+    std::vector<std::array<core::Index, 3>> tris;
+    tris.reserve(m.number_of_faces());
+    for (const auto f : m.faces()) {
+        std::array<core::Index, 3> t{};
+        int k = 0;
+        for (const auto v : CGAL::vertices_around_face(m.halfedge(f), m))
+            if (k < 3) t[static_cast<std::size_t>(k++)] = index[static_cast<std::size_t>(v)];
+        tris.push_back(t);
+    }
+    // Canonical order (vertices by coordinates, faces lexicographic, each face starting at
+    // its smallest vertex): the output does not depend on CGAL's internal visiting order.
+    std::vector<core::Index> perm(out.vertexCount());
+    for (std::size_t i = 0; i < perm.size(); ++i) perm[i] = static_cast<core::Index>(i);
+    std::stable_sort(perm.begin(), perm.end(), [&](core::Index a, core::Index b) {
+        const Vec3 &p = out.vertices[a], &q = out.vertices[b];
+        if (p.x() != q.x()) return p.x() < q.x();
+        if (p.y() != q.y()) return p.y() < q.y();
+        return p.z() < q.z();
+    });
+    std::vector<core::Index> rank(perm.size());
+    for (std::size_t i = 0; i < perm.size(); ++i) rank[perm[i]] = static_cast<core::Index>(i);
+    for (auto& t : tris) {
+        for (auto& i : t) i = rank[i];
+        while (t[0] > t[1] || t[0] > t[2]) t = {t[1], t[2], t[0]};
+    }
+    std::sort(tris.begin(), tris.end());
+    core::Mesh sorted;
+    sorted.reserve(out.vertexCount(), tris.size());
+    for (auto i : perm) sorted.addVertex(out.vertices[i]);
+    for (const auto& t : tris) sorted.addTriangle(t[0], t[1], t[2]);
+    return sorted;
+}
+
+/// Forces the exact coordinates of every vertex, which also prunes Epeck's lazy DAG.
+void settleExact(ESurface& m)
+{
+    for (const auto v : m.vertices()) {
+        const EPoint& p = m.point(v);
+        CGAL::exact(p.x());
+        CGAL::exact(p.y());
+        CGAL::exact(p.z());
+    }
+}
+
+/// The stock cylinder (stock frame), polygon rotated by half a side so that no vertex lies
+/// on the planes y = 0 or z = 0 of the height fields' floors.
+core::Mesh stockCylinder(double L, double R, int n)
+{
+    core::Mesh m;
+    for (int k = 0; k < n; ++k) {
+        const double t = 2 * std::numbers::pi * (k + 0.5) / n;
+        m.addVertex({0.0, R * std::cos(t), R * std::sin(t)});
+        m.addVertex({L, R * std::cos(t), R * std::sin(t)});
+    }
+    const core::Index c0 = m.addVertex({0.0, 0.0, 0.0}), c1 = m.addVertex({L, 0.0, 0.0});
+    for (int k = 0; k < n; ++k) {
+        const auto a0 = static_cast<core::Index>(2 * k), a1 = a0 + 1;
+        const auto b0 = static_cast<core::Index>(2 * ((k + 1) % n)), b1 = b0 + 1;
+        m.addTriangle(a0, b0, b1);  // outward normals
+        m.addTriangle(a0, b1, a1);
+        m.addTriangle(c0, b0, a0);
+        m.addTriangle(c1, a1, b1);
+    }
+    return m;
+}
+
+/// A grid of nodes in a setup frame's XY plane.
+struct Grid {
+    double x0 = 0, y0 = 0, cell = 1;
+    int nx = 0, ny = 0;
+    std::size_t at(int i, int j) const { return static_cast<std::size_t>(j) * nx + i; }
+    std::size_t size() const { return static_cast<std::size_t>(nx) * ny; }
+};
+
+enum : signed char { kAir = 0, kDone = 1, kLater = 2 };
+
+/// Everything one embedded shape needs.
+struct HeightInput {
+    Eigen::Matrix3d rot;           // stock -> setup
+    Vec3 off;
+    std::vector<signed char> faceClass;  // kDone / kLater per model face
+    double airFloor = 0;           // z of the free air columns
+    bool clearAir = true;
+    double zLow = 0, zHigh = 0;    // the solid's bottom and the "keep everything" height
+    std::vector<double> keep;      // per node: H >= keep (may be empty)
+};
+
+struct HeightField {
+    Grid grid;
+    std::vector<double> M;          // model top per node (-inf: air)
+    std::vector<signed char> cls;
+    std::vector<double> H;          // the embedding, before the mesh's dilation
+    /// H at a point (the largest of the 4 surrounding nodes: conservative).
+    double at(double x, double y) const
+    {
+        const double fx = (x - grid.x0) / grid.cell, fy = (y - grid.y0) / grid.cell;
+        const int i = std::clamp(static_cast<int>(std::floor(fx)), 0, grid.nx - 2);
+        const int j = std::clamp(static_cast<int>(std::floor(fy)), 0, grid.ny - 2);
+        return std::max({H[grid.at(i, j)], H[grid.at(i + 1, j)], H[grid.at(i, j + 1)], H[grid.at(i + 1, j + 1)]});
+    }
+};
+
+/// Offsets (di, dj) of the grid nodes within `radius` mm, with their distance.
+struct Offset {
+    int di, dj;
+    double dist;
+};
+std::vector<Offset> disk(double radius, double cell)
+{
+    std::vector<Offset> out;
+    const int r = static_cast<int>(std::floor(radius / cell + 1e-9));
+    for (int dj = -r; dj <= r; ++dj)
+        for (int di = -r; di <= r; ++di) {
+            const double d = std::hypot(di, dj) * cell;
+            if (d <= radius + 1e-9) out.push_back({di, dj, d});
+        }
+    return out;
+}
+
+/// Per node: min over the disk of value[q] + addDist * |p - q|.
+std::vector<double> minFilter(const Grid& g, const std::vector<double>& value, const std::vector<Offset>& offs,
+                              double addDist)
+{
+    std::vector<double> out(g.size(), kInf);
+    tbb::parallel_for(0, g.ny, [&](int j) {
+        for (int i = 0; i < g.nx; ++i) {
+            double best = kInf;
+            for (const auto& o : offs) {
+                const int a = i + o.di, b = j + o.dj;
+                if (a < 0 || b < 0 || a >= g.nx || b >= g.ny) continue;
+                const double v = value[g.at(a, b)];
+                if (v == kInf) continue;
+                best = std::min(best, v + addDist * o.dist);
+            }
+            out[g.at(i, j)] = best;
+        }
+    });
+    return out;
+}
+
+/// The height field of one setup (see the header for the construction).
+HeightField embed(const core::Mesh& model, const HeightInput& in, const Grid& grid, const FabricationParams& p)
+{
+    HeightField hf;
+    hf.grid = grid;
+    const std::size_t N = grid.size();
+    hf.M.assign(N, -kInf);
+    hf.cls.assign(N, kAir);
+    std::vector<Vec3> v(model.vertexCount());
+    for (std::size_t i = 0; i < v.size(); ++i) v[i] = in.rot * model.vertices[i] + in.off;
+    // Top envelope of the model's triangles along +Z at the nodes (ties: the lower face id,
+    // as faces are visited in order and only a strictly higher z replaces).
+    for (std::size_t f = 0; f < model.faceCount(); ++f) {
+        const auto idx = model.face(f);
+        for (std::size_t k = 1; k + 1 < idx.size(); ++k) {
+            const Vec3 &a = v[idx[0]], &b = v[idx[k]], &c = v[idx[k + 1]];
+            const double det = (b.x() - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (b.y() - a.y());
+            if (std::abs(det) < 1e-14) continue;  // seen edge-on
+            const double xmin = std::min({a.x(), b.x(), c.x()}), xmax = std::max({a.x(), b.x(), c.x()});
+            const double ymin = std::min({a.y(), b.y(), c.y()}), ymax = std::max({a.y(), b.y(), c.y()});
+            const int i0 = std::max(0, static_cast<int>(std::ceil((xmin - grid.x0) / grid.cell - 1e-9)));
+            const int i1 = std::min(grid.nx - 1, static_cast<int>(std::floor((xmax - grid.x0) / grid.cell + 1e-9)));
+            const int j0 = std::max(0, static_cast<int>(std::ceil((ymin - grid.y0) / grid.cell - 1e-9)));
+            const int j1 = std::min(grid.ny - 1, static_cast<int>(std::floor((ymax - grid.y0) / grid.cell + 1e-9)));
+            for (int j = j0; j <= j1; ++j)
+                for (int i = i0; i <= i1; ++i) {
+                    const double x = grid.x0 + i * grid.cell, y = grid.y0 + j * grid.cell;
+                    const double l1 = ((x - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (y - a.y())) / det;
+                    const double l2 = ((b.x() - a.x()) * (y - a.y()) - (x - a.x()) * (b.y() - a.y())) / det;
+                    const double l0 = 1 - l1 - l2;
+                    constexpr double eps = -1e-9;
+                    if (l0 < eps || l1 < eps || l2 < eps) continue;
+                    const double z = l0 * a.z() + l1 * b.z() + l2 * c.z();
+                    const std::size_t n = grid.at(i, j);
+                    if (z > hf.M[n]) {
+                        hf.M[n] = z;
+                        hf.cls[n] = in.faceClass[f];
+                    }
+                }
+        }
+    }
+    // Free columns and their base heights.
+    std::vector<double> base(N, kInf);
+    std::vector<double> laterNear;
+    if (in.clearAir) {
+        std::vector<double> later(N, kInf);
+        for (std::size_t n = 0; n < N; ++n)
+            if (hf.cls[n] == kLater) later[n] = 0;
+        laterNear = minFilter(grid, later, disk(p.protectMargin, grid.cell), 0.0);
+    }
+    for (std::size_t n = 0; n < N; ++n) {
+        if (hf.cls[n] == kDone) base[n] = hf.M[n];
+        else if (hf.cls[n] == kAir && in.clearAir && laterNear[n] == kInf) base[n] = in.airFloor;
+    }
+    // Tilted band (cot of the wall angle per mm), then the steps.
+    const double cotW = 1.0 / std::tan(p.wallAngle * kDeg);
+    std::vector<double> S = minFilter(grid, base, disk(p.firstLayerOffset, grid.cell), cotW);
+    double minBase = kInf;
+    for (double b : base) minBase = std::min(minBase, b);
+    if (minBase < kInf) {
+        const double band = p.firstLayerOffset * cotW;
+        std::vector<double> E = minFilter(grid, base, disk(p.firstLayerOffset + p.stepWidth, grid.cell), 0.0);
+        const auto stepDisk = disk(p.stepWidth, grid.cell);
+        for (int step = 1; band + step * p.stepHeight + minBase < in.zHigh; ++step) {
+            if (step > 1) E = minFilter(grid, E, stepDisk, 0.0);
+            const double rise = band + step * p.stepHeight;
+            for (std::size_t n = 0; n < N; ++n) S[n] = std::min(S[n], E[n] + rise);
+        }
+    }
+    hf.H.resize(N);
+    for (std::size_t n = 0; n < N; ++n) {
+        double h = std::max(hf.M[n], S[n]);
+        if (!in.keep.empty()) h = std::max(h, in.keep[n]);
+        hf.H[n] = h;
+    }
+    return hf;
+}
+
+/// The closed solid below the height field (setup frame), top vertices at
+/// max(H, M of the 8 neighbours) clamped to [zLow + 1, zHigh].
+core::Mesh shapeMesh(const HeightField& hf, double zLow, double zHigh)
+{
+    const Grid& g = hf.grid;
+    core::Mesh m;
+    m.reserve(g.size() + 2 * static_cast<std::size_t>(g.nx + g.ny) + 1, 2 * g.size() + 8 * static_cast<std::size_t>(g.nx + g.ny));
+    for (int j = 0; j < g.ny; ++j)
+        for (int i = 0; i < g.nx; ++i) {
+            double h = hf.H[g.at(i, j)];
+            for (int dj = -1; dj <= 1; ++dj)
+                for (int di = -1; di <= 1; ++di) {
+                    const int a = i + di, b = j + dj;
+                    if (a >= 0 && b >= 0 && a < g.nx && b < g.ny) h = std::max(h, hf.M[g.at(a, b)]);
+                }
+            h = std::clamp(h, zLow + 1.0, zHigh);
+            m.addVertex({g.x0 + i * g.cell, g.y0 + j * g.cell, h});
+        }
+    auto top = [&](int i, int j) { return static_cast<core::Index>(g.at(i, j)); };
+    for (int j = 0; j + 1 < g.ny; ++j)
+        for (int i = 0; i + 1 < g.nx; ++i) {
+            m.addTriangle(top(i, j), top(i + 1, j), top(i + 1, j + 1));
+            m.addTriangle(top(i, j), top(i + 1, j + 1), top(i, j + 1));
+        }
+    // Boundary loop, counter-clockwise seen from +Z.
+    std::vector<std::pair<int, int>> loop;
+    for (int i = 0; i < g.nx - 1; ++i) loop.emplace_back(i, 0);
+    for (int j = 0; j < g.ny - 1; ++j) loop.emplace_back(g.nx - 1, j);
+    for (int i = g.nx - 1; i > 0; --i) loop.emplace_back(i, g.ny - 1);
+    for (int j = g.ny - 1; j > 0; --j) loop.emplace_back(0, j);
+    std::vector<core::Index> bottom(loop.size());
+    for (std::size_t k = 0; k < loop.size(); ++k)
+        bottom[k] = m.addVertex({g.x0 + loop[k].first * g.cell, g.y0 + loop[k].second * g.cell, zLow});
+    const core::Index centre =
+        m.addVertex({g.x0 + 0.5 * (g.nx - 1) * g.cell, g.y0 + 0.5 * (g.ny - 1) * g.cell, zLow});
+    for (std::size_t k = 0; k < loop.size(); ++k) {
+        const std::size_t l = (k + 1) % loop.size();
+        const core::Index tp = top(loop[k].first, loop[k].second), tq = top(loop[l].first, loop[l].second);
+        m.addTriangle(bottom[k], bottom[l], tq);
+        m.addTriangle(bottom[k], tq, tp);
+        m.addTriangle(centre, bottom[l], bottom[k]);
+    }
+    return m;
+}
+
+/// One setup to build: its frame, charts, classes.
+struct SetupPlan {
+    FabricationSetup::Kind kind = FabricationSetup::Kind::Side;
+    double aDeg = 0;
+    Eigen::Matrix3d rot = Eigen::Matrix3d::Identity();
+    Vec3 off = Vec3::Zero();
+    std::vector<int> chartIndex;       // indices into plan.charts
+    std::vector<std::uint32_t> faces;  // model faces of those charts
+};
+
+struct Context {
+    const JobPlan& plan;
+    const FabricationParams& params;
+    core::Mesh model;                 // stock frame
+    double L = 0, R = 0;
+    double xMin = 0, xMax = 0;
+    std::vector<Vec3> centroid, normal;
+    std::vector<double> area;
+};
+
+Grid sideGrid(const Context& c)
+{
+    Grid g;
+    g.cell = c.params.resolution;
+    g.x0 = -1.0;
+    g.y0 = -(c.R + 1.0);
+    g.nx = static_cast<int>(std::ceil((c.L + 2.0) / g.cell)) + 1;
+    g.ny = static_cast<int>(std::ceil((2 * c.R + 2.0) / g.cell)) + 1;
+    return g;
+}
+
+Grid endGrid(const Context& c)
+{
+    Grid g;
+    g.cell = c.params.resolution;
+    g.x0 = g.y0 = -(c.R + 1.0);
+    g.nx = g.ny = static_cast<int>(std::ceil((2 * c.R + 2.0) / g.cell)) + 1;
+    return g;
+}
+
+/// keep(p) of a side setup: the chuck/tail-stock slabs beyond the model and the end
+/// regions extruded along the axis to the stock's end faces (seed Fig. A.3a).
+std::vector<double> sideKeep(const Context& c, const SetupPlan& s, const Grid& g, double zHigh)
+{
+    std::vector<double> keep(g.size(), -kInf);
+    std::vector<double> bottomTop(g.size(), -kInf), topTop(g.size(), -kInf);
+    std::vector<Vec3> v(c.model.vertexCount());
+    for (std::size_t i = 0; i < v.size(); ++i) v[i] = s.rot * c.model.vertices[i] + s.off;
+    // The end regions' top envelope per node, then a suffix (bottom: towards x = 0) or
+    // prefix (top: towards x = L) maximum along x.
+    // One pass per end region.
+    for (int endKind = 1; endKind <= 2; ++endKind) {
+        std::vector<double>& env = endKind == 1 ? bottomTop : topTop;
+        for (std::size_t f = 0; f < c.model.faceCount(); ++f) {
+            const auto kind = c.plan.charts[static_cast<std::size_t>(c.plan.faceChart[f])].kind;
+            if (kind != (endKind == 1 ? JobPlan::ChartInfo::Kind::Bottom : JobPlan::ChartInfo::Kind::Top)) continue;
+            const auto idx = c.model.face(f);
+            for (std::size_t k = 1; k + 1 < idx.size(); ++k) {
+                const Vec3 &a = v[idx[0]], &b = v[idx[k]], &cc = v[idx[k + 1]];
+                // Conservative: the triangle's highest z over its bounding box of nodes
+                // (the prism only needs an upper bound of the region's top per column).
+                const double zt = std::max({a.z(), b.z(), cc.z()});
+                const double xmin = std::min({a.x(), b.x(), cc.x()}), xmax = std::max({a.x(), b.x(), cc.x()});
+                const double ymin = std::min({a.y(), b.y(), cc.y()}), ymax = std::max({a.y(), b.y(), cc.y()});
+                const int i0 = std::max(0, static_cast<int>(std::floor((xmin - g.x0) / g.cell)));
+                const int i1 = std::min(g.nx - 1, static_cast<int>(std::ceil((xmax - g.x0) / g.cell)));
+                const int j0 = std::max(0, static_cast<int>(std::floor((ymin - g.y0) / g.cell)));
+                const int j1 = std::min(g.ny - 1, static_cast<int>(std::ceil((ymax - g.y0) / g.cell)));
+                for (int j = j0; j <= j1; ++j)
+                    for (int i = i0; i <= i1; ++i) env[g.at(i, j)] = std::max(env[g.at(i, j)], zt);
+            }
+        }
+    }
+    for (int j = 0; j < g.ny; ++j) {
+        double run = -kInf;
+        for (int i = g.nx - 1; i >= 0; --i) {
+            run = std::max(run, bottomTop[g.at(i, j)]);
+            keep[g.at(i, j)] = std::max(keep[g.at(i, j)], run);
+        }
+        run = -kInf;
+        for (int i = 0; i < g.nx; ++i) {
+            run = std::max(run, topTop[g.at(i, j)]);
+            keep[g.at(i, j)] = std::max(keep[g.at(i, j)], run);
+        }
+        for (int i = 0; i < g.nx; ++i) {
+            const double x = g.x0 + i * g.cell;
+            // Beyond the model's ends: the clamped stock stays.
+            if (x < c.xMin - 1e-9 || x > c.xMax + 1e-9) keep[g.at(i, j)] = zHigh;
+        }
+    }
+    return keep;
+}
+
+/// Classes of the model faces for a setup: its charts and the done ones kDone, others kLater.
+std::vector<signed char> classesFor(const Context& c, const std::vector<char>& doneChart)
+{
+    std::vector<signed char> cls(c.model.faceCount(), kLater);
+    for (std::size_t f = 0; f < cls.size(); ++f)
+        if (doneChart[static_cast<std::size_t>(c.plan.faceChart[f])]) cls[f] = kDone;
+    return cls;
+}
+
+/// Area of the faces in `faces` whose outward nudge lies in the setup's removed region.
+double reachedArea(const Context& c, const SetupPlan& s, const HeightField& hf, const std::vector<std::uint32_t>& faces,
+                   std::vector<char>* mark)
+{
+    const double eps = hf.grid.cell;
+    double sum = 0;
+    for (auto f : faces) {
+        if (c.area[f] <= 0) continue;
+        const Vec3 q = s.rot * (c.centroid[f] + eps * c.normal[f]) + s.off;
+        if (q.z() > hf.at(q.x(), q.y()) + 1e-9) {
+            if (mark) {
+                if ((*mark)[f]) continue;
+                (*mark)[f] = 1;
+            }
+            sum += c.area[f];
+        }
+    }
+    return sum;
+}
+
+void validatePlan(const JobPlan& plan)
+{
+    validateStock(plan.stock);
+    plan.model.validate("fabrication model");
+    if (plan.model.empty()) throw core::InputError("fabrication: the plan's model has no faces");
+    if (plan.faceChart.size() != plan.model.faceCount())
+        throw core::InputError("fabrication: the plan's chart labels (" + std::to_string(plan.faceChart.size()) +
+                               ") do not match its model (" + std::to_string(plan.model.faceCount()) + " faces)");
+    for (std::size_t f = 0; f < plan.faceChart.size(); ++f)
+        if (plan.faceChart[f] < 0 || static_cast<std::size_t>(plan.faceChart[f]) >= plan.charts.size())
+            throw core::InputError("fabrication: face " + std::to_string(f) + " has chart index " +
+                                   std::to_string(plan.faceChart[f]) + ", the plan has " +
+                                   std::to_string(plan.charts.size()) + " charts");
+    if (!plan.axis.allFinite() || plan.axis.norm() < 1e-12)
+        throw core::InputError("fabrication: the plan's rotation axis is zero or not finite");
+    const Vec3 a = plan.axis.normalized();
+    int sides = 0;
+    for (const auto& ch : plan.charts) {
+        if (ch.kind != JobPlan::ChartInfo::Kind::Side) continue;
+        ++sides;
+        if (!ch.travel.allFinite() || std::abs(ch.travel.norm() - 1.0) > 1e-6 || std::abs(ch.travel.dot(a)) > 1e-6)
+            throw core::InputError("fabrication: side chart " + std::to_string(ch.id) +
+                                   " has a travel direction that is not a unit vector orthogonal to the rotation axis");
+    }
+    if (sides == 0) throw core::InputError("fabrication: the plan has no side chart to mill");
+}
+
+} // namespace
+
+Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params, core::Progress& progress)
+{
+    fabricationParamTable().validate(params, "fabrication");
+    validatePlan(plan);
+    progress.report(0.0, "fabrication order");
+
+    Context c{plan, params, plan.model, plan.stock.length, plan.stock.diameter / 2, 0, 0, {}, {}, {}};
+    Eigen::Matrix3d Rs;
+    {
+        const Vec3 a = plan.axis.normalized();
+        const Vec3 u = referencePerpendicular(a);
+        Rs.row(0) = a.transpose();
+        Rs.row(1) = u.transpose();
+        Rs.row(2) = a.cross(u).transpose();
+        for (auto& v : c.model.vertices) v = Rs * (v - plan.stockCentre) + Vec3(c.L / 2, 0, 0);
+    }
+    c.xMin = kInf;
+    c.xMax = -kInf;
+    for (std::size_t f = 0; f < c.model.faceCount(); ++f)
+        for (auto i : c.model.face(f)) {
+            const Vec3& p = c.model.vertices[i];
+            c.xMin = std::min(c.xMin, p.x());
+            c.xMax = std::max(c.xMax, p.x());
+            const double r = std::hypot(p.y(), p.z());
+            if (p.x() < -1e-6 || p.x() > c.L + 1e-6 || r > c.R + 1e-6)
+                throw core::InputError("fabrication: model vertex " + std::to_string(i) + " lies outside the stock Ø" +
+                                       fmt(plan.stock.diameter, 1) + " x " + fmt(c.L, 1) + " mm (x = " + fmt(p.x()) +
+                                       " mm, radius " + fmt(r) + " mm): the plan is not for this stock");
+        }
+    const std::size_t F = c.model.faceCount();
+    c.centroid.resize(F);
+    c.normal.resize(F);
+    c.area.resize(F);
+    for (std::size_t f = 0; f < F; ++f) {
+        const auto idx = c.model.face(f);
+        Vec3 s = Vec3::Zero();
+        for (auto i : idx) s += c.model.vertices[i];
+        c.centroid[f] = s / static_cast<double>(idx.size());
+        const Vec3 va = c.model.faceVectorArea(f);
+        c.area[f] = va.norm();
+        c.normal[f] = c.area[f] > 0 ? Vec3(va / c.area[f]) : Vec3::Zero();
+    }
+
+    // Side setups: side charts grouped by milling direction, one A index each (as job.cpp).
+    std::vector<SetupPlan> sides;
+    {
+        std::map<std::pair<long long, long long>, std::size_t> byDir;
+        for (std::size_t ci = 0; ci < plan.charts.size(); ++ci) {
+            const auto& ch = plan.charts[ci];
+            if (ch.kind != JobPlan::ChartInfo::Kind::Side) continue;
+            const Vec3 d = Rs * ch.travel;
+            const Vec3 e = -d;
+            double a = 90.0 - std::atan2(e.z(), e.y()) / kDeg;  // Rx(A) e = +Z
+            a = std::fmod(a, 360.0);
+            if (a < 0) a += 360.0;
+            a = std::round(a * 1e6) / 1e6;
+            if (a >= 360.0) a -= 360.0;
+            const auto key = std::make_pair(std::llround(d.y() * 1e9), std::llround(d.z() * 1e9));
+            auto it = byDir.find(key);
+            if (it == byDir.end()) {
+                SetupPlan s;
+                s.aDeg = a;
+                s.rot = rotX(a);
+                it = byDir.emplace(key, sides.size()).first;
+                sides.push_back(std::move(s));
+            }
+            sides[it->second].chartIndex.push_back(static_cast<int>(ci));
+        }
+        for (std::size_t f = 0; f < F; ++f)
+            for (auto& s : sides)
+                if (std::find(s.chartIndex.begin(), s.chartIndex.end(), plan.faceChart[f]) != s.chartIndex.end())
+                    s.faces.push_back(static_cast<std::uint32_t>(f));
+    }
+    const std::size_t n = sides.size();
+    const Grid sg = sideGrid(c);
+    const double sideLow = -(c.R + 2.0), sideHigh = c.R + 2.0;
+    std::vector<std::vector<double>> keeps(n);
+    for (std::size_t k = 0; k < n; ++k) keeps[k] = sideKeep(c, sides[k], sg, sideHigh);
+
+    auto sideInput = [&](std::size_t k, const std::vector<char>& done) {
+        HeightInput hi;
+        hi.rot = sides[k].rot;
+        hi.off = sides[k].off;
+        hi.faceClass = classesFor(c, done);
+        hi.airFloor = 0.0;
+        hi.clearAir = params.clearAir;
+        hi.zLow = sideLow;
+        hi.zHigh = sideHigh;
+        hi.keep = keeps[k];
+        return hi;
+    };
+
+    // Conflict matrix (eq. A.7): each side setup embedded on its own (only its charts done);
+    // M(c, d) = area of d's faces that c's removal reaches.
+    std::vector<std::vector<double>> M(n, std::vector<double>(n, 0.0));
+    for (std::size_t a = 0; a < n; ++a) {
+        std::vector<char> done(plan.charts.size(), 0);
+        for (int ci : sides[a].chartIndex) done[static_cast<std::size_t>(ci)] = 1;
+        const HeightField hf = embed(c.model, sideInput(a, done), sg, params);
+        for (std::size_t d = 0; d < n; ++d)
+            if (d != a) M[a][d] = reachedArea(c, sides[a], hf, sides[d].faces, nullptr);
+        progress.report(0.25 * double(a + 1) / double(n), "fabrication order");
+    }
+    // Greedy order (eq. A.9); ties: the largest sum of M(d, c) (seed A.3.5), then the index.
+    std::vector<std::size_t> order;
+    {
+        std::vector<char> taken(n, 0);
+        for (std::size_t it = 0; it < n; ++it) {
+            std::size_t best = n;
+            double bestCost = kInf, bestGain = -kInf;
+            for (std::size_t a = 0; a < n; ++a) {
+                if (taken[a]) continue;
+                double cost = 0, gain = 0;
+                for (std::size_t d = 0; d < n; ++d)
+                    if (!taken[d]) {
+                        cost += M[a][d];
+                        gain += M[d][a];
+                    }
+                if (cost < bestCost - 1e-9 || (std::abs(cost - bestCost) <= 1e-9 && gain > bestGain + 1e-9)) {
+                    best = a;
+                    bestCost = cost;
+                    bestGain = gain;
+                }
+            }
+            taken[best] = 1;
+            order.push_back(best);
+        }
+    }
+    Fabrication fab;
+    fab.conflict.assign(n, std::vector<double>(n, 0.0));
+    for (std::size_t i = 0; i < n; ++i)
+        for (std::size_t j = 0; j < n; ++j) {
+            fab.conflict[i][j] = M[order[i]][order[j]];
+            if (j > i) fab.orderCost += M[order[i]][order[j]];
+        }
+
+    // The chain of exact booleans, in the stock frame.
+    ESurface current = toExact(stockCylinder(c.L, c.R, params.stockSegments));
+    Eigen::Matrix3d prevRot = Eigen::Matrix3d::Identity();
+    Vec3 prevOff = Vec3::Zero();
+    core::Mesh prevTarget = fromExact(current, prevRot, prevOff);  // stock frame
+    std::vector<char> done(plan.charts.size(), 0);
+    std::vector<char> reachedMark(F, 0);
+    auto chartIds = [&](const std::vector<int>& idx) {
+        std::vector<int> ids;
+        for (int ci : idx) ids.push_back(plan.charts[static_cast<std::size_t>(ci)].id);
+        std::sort(ids.begin(), ids.end());
+        return ids;
+    };
+    auto intersectStep = [&](const std::string& name, const core::Mesh& shapeSetup, const Eigen::Matrix3d& rot,
+                             const Vec3& off, FabricationSetup& out) {
+        // The shape into the stock frame (doubles: it is an input), then current ∩ shape.
+        core::Mesh shapeStock = shapeSetup;
+        for (auto& v : shapeStock.vertices) v = rot.transpose() * (v - off);
+        ESurface shape = toExact(shapeStock);
+        ESurface result;
+        // The 2D triangulations inside the corefinement locate points with a stochastic
+        // walk on CGAL's default (time-seeded, thread-local) generator; on the grid's
+        // cocircular points that choice shows in the output. A fixed seed per operation
+        // makes the meshes the same on every run.
+        CGAL::get_default_random() = CGAL::Random(20211);
+        const bool ok = PMP::corefine_and_compute_intersection(current, shape, result);
+        if (!ok || result.is_empty() || !CGAL::is_closed(result))
+            throw core::InputError("fabrication: the boolean of setup " + name +
+                                   " failed (stock ∩ embedded shape is not a closed manifold); try another --fab-resolution");
+        settleExact(result);
+        out.stock = fromExact(current, rot, off);
+        out.target = fromExact(result, rot, off);
+        out.shape = shapeSetup;
+        out.stockVolume = meshVolume(out.stock);
+        out.targetVolume = meshVolume(out.target);
+        out.removedVolume = out.stockVolume - out.targetVolume;
+        current = std::move(result);
+    };
+
+    std::vector<std::uint32_t> laterFaces;
+    for (std::size_t i = 0; i < n; ++i) {
+        const SetupPlan& s = sides[order[i]];
+        for (int ci : s.chartIndex) done[static_cast<std::size_t>(ci)] = 1;
+        const HeightField hf = embed(c.model, sideInput(order[i], done), sg, params);
+        FabricationSetup fs;
+        fs.kind = FabricationSetup::Kind::Side;
+        fs.aDeg = s.aDeg;
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "side-a%03d", static_cast<int>(std::lround(s.aDeg)) % 360);
+        fs.name = buf;
+        fs.charts = chartIds(s.chartIndex);
+        fs.rotation = s.rot;
+        fs.offset = s.off;
+        laterFaces.clear();
+        for (std::size_t f = 0; f < F; ++f)
+            if (!done[static_cast<std::size_t>(plan.faceChart[f])]) laterFaces.push_back(static_cast<std::uint32_t>(f));
+        fs.conflictArea = reachedArea(c, s, hf, laterFaces, &reachedMark);
+        fab.wrongDirectionArea += fs.conflictArea;
+        intersectStep(fs.name, shapeMesh(hf, sideLow, sideHigh), s.rot, s.off, fs);
+        fab.setups.push_back(std::move(fs));
+        progress.report(0.25 + 0.55 * double(i + 1) / double(n), "fabrication side");
+    }
+
+    if (params.endSetups) {
+        const Grid eg = endGrid(c);
+        const double xMid = 0.5 * (c.xMin + c.xMax);
+        for (int e = 0; e < 2; ++e) {
+            const bool topEnd = (e == 0) != params.bottomFirst;
+            SetupPlan s;
+            s.kind = e == 0 ? FabricationSetup::Kind::EndFirst : FabricationSetup::Kind::EndSecond;
+            if (topEnd) {
+                s.rot << 0, 1, 0, 0, 0, 1, 1, 0, 0;
+                s.off = Vec3(0, 0, -c.L);
+            } else {
+                s.rot << 0, 1, 0, 0, 0, -1, -1, 0, 0;
+                s.off = Vec3::Zero();
+            }
+            const auto kind = topEnd ? JobPlan::ChartInfo::Kind::Top : JobPlan::ChartInfo::Kind::Bottom;
+            for (std::size_t ci = 0; ci < plan.charts.size(); ++ci)
+                if (plan.charts[ci].kind == kind) {
+                    s.chartIndex.push_back(static_cast<int>(ci));
+                    done[ci] = 1;
+                }
+            HeightInput hi;
+            hi.rot = s.rot;
+            hi.off = s.off;
+            hi.faceClass = classesFor(c, done);
+            // The material around the end comes off down to the model's mid length, where
+            // the other end's clearing meets it (seed A.3.5, scrap removal).
+            hi.airFloor = (s.rot * Vec3(xMid, 0, 0) + s.off).z();
+            hi.clearAir = true;
+            hi.zLow = -c.L - 2.0;
+            hi.zHigh = 2.0;
+            const HeightField hf = embed(c.model, hi, eg, params);
+            FabricationSetup fs;
+            fs.kind = s.kind;
+            fs.name = topEnd ? "end-top" : "end-bottom";
+            fs.charts = chartIds(s.chartIndex);
+            fs.rotation = s.rot;
+            fs.offset = s.off;
+            laterFaces.clear();
+            for (std::size_t f = 0; f < F; ++f)
+                if (!done[static_cast<std::size_t>(plan.faceChart[f])]) laterFaces.push_back(static_cast<std::uint32_t>(f));
+            fs.conflictArea = reachedArea(c, s, hf, laterFaces, &reachedMark);
+            fab.wrongDirectionArea += fs.conflictArea;
+            intersectStep(fs.name, shapeMesh(hf, hi.zLow, hi.zHigh), s.rot, s.off, fs);
+            fab.setups.push_back(std::move(fs));
+            progress.report(0.8 + 0.1 * (e + 1), "fabrication ends");
+        }
+    }
+    if (fab.wrongDirectionArea > 0)
+        fab.warnings.push_back(fmt(fab.wrongDirectionArea) +
+                               " mm^2 of the surface is reached before its own setup (milled from a non-planned direction)");
+    progress.report(1.0, "fabrication done");
+    return fab;
+}
+
+FabricationFiles writeFabrication(const Fabrication& fabrication, const std::filesystem::path& dir)
+{
+    FabricationFiles files;
+    files.frame = "setup frame, mm: the setup's chart faces look at +Z (the tool comes down along -Z), X along the "
+                  "rotation axis from the stock's x = 0 end face, Y = Z = 0 on the axis (side setups: the stock frame "
+                  "turned by A about +X); end setups: X = Y = 0 on the axis, Z = 0 on the stock's end face";
+    for (std::size_t k = 0; k < fabrication.setups.size(); ++k) {
+        const auto& s = fabrication.setups[k];
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%02zu-", k + 1);
+        FabricationFileEntry e;
+        e.name = s.name;
+        e.directory = "setups/" + std::string(buf) + s.name;
+        e.stock = e.directory + "/stock.stl";
+        e.target = e.directory + "/target.stl";
+        std::error_code ec;
+        std::filesystem::create_directories(dir / e.directory, ec);
+        if (ec) throw core::OutputError(dir / e.directory, "cannot create the folder: " + ec.message());
+        core::writeMesh(s.stock, dir / e.stock);
+        core::writeMesh(s.target, dir / e.target);
+        files.setups.push_back(std::move(e));
+    }
+    return files;
+}
+
+std::string fabricationSetupsJson(const Fabrication& fabrication, const FabricationFiles& files)
+{
+    using J = nlohmann::ordered_json;
+    J arr = J::array();
+    for (std::size_t k = 0; k < fabrication.setups.size(); ++k) {
+        const auto& s = fabrication.setups[k];
+        J j;
+        j["name"] = s.name;
+        j["kind"] = s.kind == FabricationSetup::Kind::Side ? "side" : s.kind == FabricationSetup::Kind::EndFirst ? "end-first" : "end-second";
+        j["a_deg"] = s.kind == FabricationSetup::Kind::Side ? J(s.aDeg) : J();
+        j["charts"] = s.charts;
+        if (k < files.setups.size()) {
+            j["stock"] = files.setups[k].stock;
+            j["target"] = files.setups[k].target;
+        }
+        J rot = J::array();
+        for (int r = 0; r < 3; ++r) rot.push_back(J::array({s.rotation(r, 0), s.rotation(r, 1), s.rotation(r, 2)}));
+        j["stock_to_setup"] = {{"rotation", rot}, {"offset_mm", J::array({s.offset.x(), s.offset.y(), s.offset.z()})}};
+        j["stock_volume_mm3"] = s.stockVolume;
+        j["target_volume_mm3"] = s.targetVolume;
+        j["removed_volume_mm3"] = s.removedVolume;
+        j["conflict_area_mm2"] = s.conflictArea;
+        arr.push_back(j);
+    }
+    return arr.dump(2);
+}
+
+} // namespace fresa::cam
