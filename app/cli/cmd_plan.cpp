@@ -3,11 +3,17 @@
 // `fresa bench plan`, its benchmark against the paper's Table A.1.
 #include "cli/args.hpp"
 #include "cli/commands.hpp"
+#include "fresa/cam/fabrication.hpp"
+#include "fresa/cam/job.hpp"
 #include "fresa/cam/plan.hpp"
 #include "fresa/core/hash.hpp"
 #include "fresa/core/io.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <cmath>
+#include <filesystem>
+#include <optional>
 #include <cstdio>
 #include <thread>
 
@@ -19,6 +25,7 @@ struct PlanCliParams {
     std::string output;
     std::string axis;          ///< "x,y,z"; empty = search
     std::string saliencyFile;
+    bool fabrication = false;
 };
 
 const core::ParamTable<PlanCliParams>& planCliTable()
@@ -27,6 +34,10 @@ const core::ParamTable<PlanCliParams>& planCliTable()
         {"output", &PlanCliParams::output, "output folder (-o): plan.json, timings.json, segmentation.ply"},
         {"axis", &PlanCliParams::axis, "rotation axis x,y,z in the model's frame, instead of the search"},
         {"saliency-file", &PlanCliParams::saliencyFile, "per-face saliency (one value in [0,1] per line) to use"},
+        {"fabrication", &PlanCliParams::fabrication,
+         "also the fabrication sequence (seed A.3.5): setups/NN-<setup>/stock.stl and target.stl per setup "
+         "(exact CGAL booleans; slow on dense models) and fabrication.json. Work in progress: on curved models the "
+         "meshes rounded to double may hold sliver faces and are not yet byte-identical between runs"},
     };
     return t;
 }
@@ -54,6 +65,7 @@ const std::vector<core::ParamInfo>& planParams()
     static const auto p = [] {
         auto v = planCliTable().infos();
         for (auto& i : cam::planParameterInfos()) v.push_back(std::move(i));
+        for (auto& i : cam::fabricationParamTable().infos()) v.push_back(std::move(i));
         return v;
     }();
     return p;
@@ -64,8 +76,13 @@ int runPlan(const std::vector<std::string>& words, const GuiLauncher&)
     const ParsedArgs args = parseArgs(words, planParams());
     PlanCliParams cli;
     cam::PlanParams params;
+    cam::FabricationParams fabrication;
     for (const auto& [name, value] : applyFlags(planCliTable(), cli, args)) {
-        if (!cam::setPlanParameter(params, name, value)) throw core::UsageError("unknown option --" + name);
+        if (cam::setPlanParameter(params, name, value)) continue;
+        bool known = false;
+        for (const auto& info : cam::fabricationParamTable().infos()) known = known || info.name == name;
+        if (!known) throw core::UsageError("unknown option --" + name);
+        cam::fabricationParamTable().set(fabrication, name, value);
     }
     if (args.positional.size() != 1) throw core::UsageError("expected one MODEL; usage: fresa plan MODEL -o DIR");
     if (cli.output.empty()) throw core::UsageError("give the output folder with -o DIR");
@@ -78,6 +95,22 @@ int runPlan(const std::vector<std::string>& words, const GuiLauncher&)
     const cam::PlanSource source{file, core::sha256File(file)};
     const cam::Plan plan = cam::runPlan(mesh, params, progress);
     cam::writePlan(plan, params, source, cli.output);
+    std::optional<cam::Fabrication> fab;
+    if (cli.fabrication) {
+        fab = cam::runFabrication(cam::jobPlanFrom(plan, params, source), fabrication, progress);
+        const cam::FabricationFiles files = cam::writeFabrication(*fab, cli.output);
+        nlohmann::ordered_json j;
+        j["format"] = "fresa-fabrication";
+        j["version"] = 1;
+        j["plan"] = "plan.json";
+        j["parameters"] = cam::fabricationParamTable().values(fabrication);
+        j["setup_frame"] = files.frame;
+        j["order_cost_mm2"] = fab->orderCost;
+        j["wrong_direction_area_mm2"] = fab->wrongDirectionArea;
+        j["setups"] = nlohmann::ordered_json::parse(cam::fabricationSetupsJson(*fab, files));
+        j["warnings"] = fab->warnings;
+        core::writeFileAtomically(std::filesystem::path(cli.output) / "fabrication.json", j.dump(2) + "\n");
+    }
     progress.finish();
 
     const auto& a = plan.axis.axis;
@@ -103,7 +136,15 @@ int runPlan(const std::vector<std::string>& words, const GuiLauncher&)
         }
     }
     for (const auto& w : plan.warnings) std::printf("  warning: %s\n", w.c_str());
-    std::printf("  outputs: %s/plan.json, timings.json, segmentation.ply\n", cli.output.c_str());
+    if (fab) {
+        std::printf("  fabrication: %zu setups, order cost %.1f mm^2, milled from a non-planned direction %.1f mm^2\n",
+                    fab->setups.size(), fab->orderCost, fab->wrongDirectionArea);
+        for (const auto& st : fab->setups)
+            std::printf("    %-12s stock %9.1f mm^3 -> target %9.1f mm^3\n", st.name.c_str(), st.stockVolume, st.targetVolume);
+        for (const auto& w : fab->warnings) std::printf("  warning: %s\n", w.c_str());
+    }
+    std::printf("  outputs: %s/plan.json, timings.json, segmentation.ply%s\n", cli.output.c_str(),
+                fab ? ", fabrication.json, setups/" : "");
     return Success;
 }
 
