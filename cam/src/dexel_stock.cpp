@@ -271,6 +271,60 @@ Span rayCapsule(const Vec3& o, int d, const Capsule& cap)
     return span;
 }
 
+/// The t where |P + t D - s W| <= r for some s in [0, 1] (any 3-D vectors, mm): the line
+/// P + t D against the capsule of radius r around the segment [0, W]. The capsule is
+/// convex, so the answer is one interval: the hull of the two end spheres' and the
+/// side's intervals, each a quadratic root pair. D = 0 gives all t or none.
+Span lineCapsule(const Vec3& P, const Vec3& D, const Vec3& W, double r)
+{
+    Span span;
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    const double r2 = r * r, dd = D.squaredNorm();
+    auto sphere = [&](const Vec3& m) {  // |m + t D|^2 <= r^2
+        const double b = m.dot(D), c = m.squaredNorm() - r2;
+        if (dd < 1e-30) {
+            if (c <= 0) span.add(-inf, inf);
+            return;
+        }
+        const double disc = b * b - dd * c;
+        if (disc < 0) return;
+        const double q = std::sqrt(disc);
+        span.add((-b - q) / dd, (-b + q) / dd);
+    };
+    sphere(P);
+    const Vec3 PW = P - W;
+    sphere(PW);
+    const double ww = W.squaredNorm();
+    if (ww < 1e-18) return span;
+    const double pw = P.dot(W), dw = D.dot(W);
+    const Vec3 mP = P - (pw / ww) * W, uP = D - (dw / ww) * W;
+    const double A = uP.squaredNorm(), B = mP.dot(uP), C = mP.squaredNorm() - r2;
+    double ta, tb;
+    if (A < 1e-14 * std::max(dd, 1e-30)) {
+        if (C > 0) return span;
+        ta = -inf;
+        tb = inf;
+    } else {
+        const double disc = B * B - A * C;
+        if (disc < 0) return span;
+        const double q = std::sqrt(disc);
+        ta = (-B - q) / A;
+        tb = (-B + q) / A;
+    }
+    // The side part: the foot of the perpendicular s(t) = (pw + t dw) / ww in [0, 1].
+    if (std::abs(dw) < 1e-15 * std::sqrt(ww * std::max(dd, 1e-30))) {
+        const double sp = pw / ww;
+        if (sp < 0 || sp > 1) return span;
+    } else {
+        double s0 = -pw / dw, s1 = (ww - pw) / dw;
+        if (s0 > s1) std::swap(s0, s1);
+        ta = std::max(ta, s0);
+        tb = std::min(tb, s1);
+    }
+    if (ta <= tb) span.add(ta, tb);
+    return span;
+}
+
 /// Half-plane k0 + k1 t + k2 s >= 0 in the (t, s) plane.
 struct HalfPlane {
     double k0, k1, k2;
@@ -359,6 +413,26 @@ Span raySweptCylinder(const Vec3& o, int d, const SweptCylinder& c, double tLo, 
         if (t0 > t1) std::swap(t0, t1);
         t0 = std::max(t0, tLo);
         t1 = std::min(t1, tHi);
+        if (t0 <= t1) span.add(t0, t1);
+        return span;
+    }
+    // Motion across the axis (every level move, every fixed-A move of a side setup):
+    // the axial condition 0 <= e.a + t u_a <= height does not depend on s, and the radial
+    // one |E + t F - s G| <= r is a line against a capsule in the axis' normal plane.
+    if (std::abs(da) <= 1e-12 * (c.motion.norm() + 1.0)) {
+        double t0 = tLo, t1 = tHi;
+        if (std::abs(ua) > 1e-15) {
+            double a0 = -ea / ua, a1 = (c.height - ea) / ua;
+            if (a0 > a1) std::swap(a0, a1);
+            t0 = std::max(t0, a0);
+            t1 = std::min(t1, a1);
+        } else if (ea < 0 || ea > c.height) {
+            return span;
+        }
+        if (t0 > t1) return span;
+        const Span rad = lineCapsule(E, F, G, c.r);
+        t0 = std::max(t0, rad.lo);
+        t1 = std::min(t1, rad.hi);
         if (t0 <= t1) span.add(t0, t1);
         return span;
     }
@@ -508,14 +582,18 @@ struct Step {
 
 /// Splits the move so that the chord of any tool point (at most `reach` mm from the tip,
 /// so at most |tip_yz| + reach from the A axis) stays within tolerance/2 of its helix:
-/// sagitta rho dtheta^2 / 8 <= tolerance / 2. Long linear steps are split too (at
+/// sagitta rho dtheta^2 / 8 <= tolerance / 2. A flat disc of radius `lever` (mm, >= 0)
+/// across the tool axis at the tip (flat end, bull bottom) is swept with the mid-step
+/// axis, so at a step's ends its rim is off by lever sin(dtheta / 2) along the axis: the
+/// steps also keep lever dtheta / 2 <= tolerance / 4. Long linear steps are split too (at
 /// `maxStep` mm) so that bounding boxes stay tight.
 std::vector<Step> splitMove(const gcode::Vec4& from, const gcode::Vec4& to, double reach, double tolerance,
-                            double maxStep, const StepFrame& frame = {})
+                            double maxStep, const StepFrame& frame = {}, double lever = 0.0)
 {
     const double dA = frame.toStock ? 0.0 : (to.a - from.a) * kPi / 180.0;
     const double rho = std::max(std::hypot(from.y, from.z), std::hypot(to.y, to.z)) + reach;
-    const double dTheta = std::sqrt(4 * tolerance / rho);
+    double dTheta = std::sqrt(4 * tolerance / rho);
+    if (lever > 0) dTheta = std::min(dTheta, tolerance / (2 * lever));
     const double len = std::sqrt((to.x - from.x) * (to.x - from.x) + (to.y - from.y) * (to.y - from.y) +
                                  (to.z - from.z) * (to.z - from.z));
     const double nA = std::ceil(std::abs(dA) / dTheta), nL = std::ceil(len / maxStep);
@@ -608,15 +686,15 @@ Footprint footprintOf(const Primitive& p, int a1, int a2)
 /// Tool cylinder of radius r over heights [z0, z1] above the tip, swept over one step.
 /// Within a step it translates with the mid-step axis; cut into slices short enough that
 /// a slice (anchored exactly at its mid height at both ends) tilts by at most
-/// tolerance/2 at its ends: (height/2) (dtheta/2) <= tolerance/2. Slices are also at most
+/// tiltTolerance at its ends: (height/2) (dtheta/2) <= tiltTolerance. Slices are also at most
 /// 2.5 diameters tall: their bounding boxes and spheres then stay close to the sweep (a
 /// 12 mm flute of a 3 mm cutter would otherwise visit every ray of a 12 mm box per step),
 /// and the slices beyond the material's radius are skipped whole.
-void sweptCylinders(const Step& st, double z0, double z1, double r, double tolerance, std::vector<Primitive>& out)
+void sweptCylinders(const Step& st, double z0, double z1, double r, double tiltTolerance, std::vector<Primitive>& out)
 {
     if (z1 <= z0 || r <= 0) return;
     const double dTheta = st.dTheta();
-    const double byTilt = dTheta > 0 ? std::ceil((z1 - z0) * dTheta / (2 * tolerance)) : 1.0;
+    const double byTilt = dTheta > 0 ? std::ceil((z1 - z0) * dTheta / (4 * tiltTolerance)) : 1.0;
     const double byHeight = std::ceil((z1 - z0) / (5.0 * r));
     const int slices = std::max(1, static_cast<int>(std::max(byTilt, byHeight)));
     const Vec3 a = st.axisMid();
@@ -642,16 +720,21 @@ void flutePrimitives(const SimCutter& cutter, const Step& st, double tolerance, 
         p.cap = {st.at0(offset), st.at1(offset), r};
         out.push_back(p);
     };
+    // Tilt budgets (see splitMove): a ball's cylinder meets the sphere where both are
+    // vertical, so tilting it about its mid height moves its rim by a second-order amount
+    // off the sphere: its slices may tilt by tolerance/2 (with the sagitta: <= tolerance).
+    // A flat bottom's rim already takes tolerance/4 (splitMove's lever), its slices the
+    // other quarter.
     switch (cutter.shape) {
-    case CutterShape::Flat: sweptCylinders(st, 0.0, L, R, tolerance, out); break;
+    case CutterShape::Flat: sweptCylinders(st, 0.0, L, R, tolerance / 4, out); break;
     case CutterShape::Ball:
         ball(Vec3(0, 0, R), R);
-        sweptCylinders(st, R, L, R, tolerance, out);
+        sweptCylinders(st, R, L, R, tolerance / 2, out);
         break;
     case CutterShape::Bull: {
         const double rc = std::min(cutter.cornerRadius, R), a0 = R - rc;
-        sweptCylinders(st, 0.0, rc, a0, tolerance, out);
-        sweptCylinders(st, rc, L, R, tolerance, out);
+        sweptCylinders(st, 0.0, rc, a0, tolerance / 4, out);
+        sweptCylinders(st, rc, L, R, tolerance / 2, out);
         if (a0 <= 1e-12) {
             ball(Vec3(0, 0, rc), rc);
             break;
@@ -837,7 +920,10 @@ struct DexelAccess {
             const bool serial = !parallel || count < 4096 || rows < 2 || stride > 1;
             // Parallel rows go by whole brick rows: each brick is refreshed and marked by one task.
             DexelStock* refresh = mutableStock;
-            auto row = [&, d = d, a1 = a1, a2 = a2, i1lo = i1lo, i1hi = i1hi](int i2) {
+            // A brick a row cut into is marked dirty only once its whole brick row is
+            // done (flushDirty): marking at once would make each of the brick's next rows
+            // in this pass refresh its 64 rays again (up to 8 refreshes per primitive).
+            auto row = [&, d = d, a1 = a1, a2 = a2, i1lo = i1lo, i1hi = i1hi](int i2, std::vector<std::size_t>& cutBricks) {
                 double sum = 0.0;
                 Vec3 o = Vec3::Zero();
                 o[a2] = coord(s, a2, i2);
@@ -869,32 +955,48 @@ struct DexelAccess {
                         brickSum +=
                             f(d, static_cast<std::size_t>(i1) + static_cast<std::size_t>(s.n_[a1]) * i2, o, tLo, tHi);
                     }
-                    if (refresh && brickSum > 0) refresh->brickDirty_[d][b] = 1;
+                    if (refresh && brickSum > 0) cutBricks.push_back(b);
                     sum += brickSum;
                 }
                 return sum;
             };
+            auto flushDirty = [&, d = d](std::vector<std::size_t>& cutBricks) {
+                for (const std::size_t b : cutBricks) refresh->brickDirty_[d][b] = 1;
+                cutBricks.clear();
+            };
             if (rowClass >= 0) {
-                for (int b2 = i2lo / kBrick + ((i2lo / kBrick) % 2 != rowClass ? 1 : 0); b2 <= i2hi / kBrick; b2 += 2)
+                thread_local std::vector<std::size_t> cutStore;
+                auto& cutBricks = cutStore;
+                cutBricks.clear();
+                for (int b2 = i2lo / kBrick + ((i2lo / kBrick) % 2 != rowClass ? 1 : 0); b2 <= i2hi / kBrick; b2 += 2) {
                     for (int i2 = std::max(i2lo, b2 * kBrick); i2 <= std::min(i2hi, b2 * kBrick + kBrick - 1); ++i2) {
-                        const double v = row(i2);
+                        const double v = row(i2, cutBricks);
                         if (rowSums) rowSums[i2 - i2lo] = v;
                         total += v;
                     }
+                    flushDirty(cutBricks);
+                }
             } else if (serial) {
+                thread_local std::vector<std::size_t> cutStore;
+                auto& cutBricks = cutStore;
+                cutBricks.clear();
                 for (int i2 = i2lo; i2 <= i2hi; i2 += stride) {
-                    const double v = row(i2);
+                    const double v = row(i2, cutBricks);
                     if (rowSums) rowSums[i2 - i2lo] = v;
                     total += v;
+                    if (i2 + stride > i2hi || (i2 + stride) / kBrick != i2 / kBrick) flushDirty(cutBricks);
                 }
             } else {
                 std::vector<double> sums(rows, 0.0);
                 tbb::parallel_for(tbb::blocked_range<int>(i2lo / kBrick, i2hi / kBrick + 1),
                                   [&](const tbb::blocked_range<int>& r) {
-                                      for (int b2 = r.begin(); b2 != r.end(); ++b2)
+                                      std::vector<std::size_t> cutBricks;
+                                      for (int b2 = r.begin(); b2 != r.end(); ++b2) {
                                           for (int i2 = std::max(i2lo, b2 * kBrick);
                                                i2 <= std::min(i2hi, b2 * kBrick + kBrick - 1); ++i2)
-                                              sums[i2 - i2lo] = row(i2);
+                                              sums[i2 - i2lo] = row(i2, cutBricks);
+                                          flushDirty(cutBricks);
+                                      }
                                   });
                 for (double v : sums) total += v;
                 if (rowSums) std::copy(sums.begin(), sums.end(), rowSums);
@@ -1194,7 +1296,12 @@ double DexelAccess::cutImpl(DexelStock& s, const SimCutter& cutter, const gcode:
         return 0.0;
     if (frame.toStock && std::min(from.z, to.z) >= workTop(s, frame)) return 0.0;
     const double reach = cutter.fluteLength + R;
-    const auto steps = splitMove(from, to, reach, chordTolerance, std::max(2 * cutter.diameter, 8 * s.h_), frame);
+    // The flat disc at the tip: the whole end of a flat cutter, the bottom inside a bull's corner.
+    const double lever = cutter.shape == CutterShape::Flat   ? R
+                         : cutter.shape == CutterShape::Bull ? std::max(0.0, R - cutter.cornerRadius)
+                                                             : 0.0;
+    const auto steps =
+        splitMove(from, to, reach, chordTolerance, std::max(2 * cutter.diameter, 8 * s.h_), frame, lever);
     const double scallop = std::min(chordTolerance, s.h_ / 4);
     thread_local std::vector<Primitive> prims;
     prims.clear();
@@ -1284,7 +1391,7 @@ double DexelAccess::collisionImpl(const DexelStock& s, const SimCutter& cutter, 
     std::vector<Primitive> prims;
     for (const Step& st : steps) {
         prims.clear();
-        sweptCylinders(st, base, base + shankLength, Rs, h, prims);
+        sweptCylinders(st, base, base + shankLength, Rs, h / 2, prims);
         for (const Primitive& p : prims) {
             if (beyondMaterialRadius(s, p)) continue;
             const core::BoundingBox box = sweptCylinderBox(p.cyl);

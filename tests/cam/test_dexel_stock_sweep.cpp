@@ -65,10 +65,9 @@ struct SampledMove {
     double x0 = 0, x1 = 0;
 };
 
-SampledMove sample(const SimCutter& cutter, const Move& m)
+SampledMove sample(const SimCutter& cutter, const Move& m, int n = 400)
 {
     SampledMove out;
-    const int n = 400;
     for (int k = 0; k <= n; ++k) {
         const double t = static_cast<double>(k) / n;
         out.tip.emplace_back(m.from.x + t * (m.to.x - m.from.x), m.from.y + t * (m.to.y - m.from.y),
@@ -191,7 +190,65 @@ TEST_P(DexelSweepShapes, TurningMovesMatchBruteForce)
     const auto moves = randomMoves(rng, 8, true);
     for (const Move& m : moves) s.cut(c, m.from, m.to, 0.005);
     // Helix chords within the chord tolerance (0.005 mm), bull corner scallop as above.
-    expectMatchesBruteForce(s, c, moves, 6.0, GetParam() == CutterShape::Bull ? 0.035 : 0.015, rng);
+    expectMatchesBruteForce(s, c, moves, 6.0, GetParam() == CutterShape::Bull ? 0.035 : 0.006, rng);
+}
+
+// A flat end turning with A is swept with the mid-step axis: at a step's ends its rim is
+// off along the axis by R sin(dtheta / 2). The steps keep that within a quarter of the
+// chord tolerance (the old split, by the sagitta alone, left up to 0.04 mm here). Every
+// dexel end inside the stock must lie within the tolerance (plus the brute force's own
+// sampling) of the brute-force boundary.
+TEST(DexelSweep, FlatEndOnTurningMovesStaysWithinTheChordTolerance)
+{
+    SimCutter c = cutterOf(CutterShape::Flat);
+    c.diameter = 4.0;  // R = 2: a long lever for the rim
+    const double tol = 0.005, h = 0.1;
+    DexelStock s = DexelStock::cylinder(12, 20, h);
+    const std::vector<Move> moves{{{10.0, 2.0, 4.2, 0.0}, {10.6, 2.0, 4.0, 35.0}}};
+    for (const Move& m : moves) s.cut(c, m.from, m.to, tol);
+    // 4000 positions: the rim sweeps 0.0009 mm between two (400 would leave 0.009 mm).
+    const SampledMove sm = sample(c, moves[0], 4000);
+    const auto n = s.gridSize();
+    const core::BoundingBox b = s.bounds();
+    const double eps = tol + 0.0005;
+    int checked = 0;
+    auto material = [&](const Vec3& p) {
+        return p.x() >= 0 && p.x() <= 20 && std::hypot(p.y(), p.z()) <= 6.0 && !sweptBy(c, sm, p);
+    };
+    for (int d = 0; d < 3; ++d) {
+        const int a1 = (d + 1) % 3, a2 = (d + 2) % 3;
+        for (int i2 = 0; i2 < n[a2]; i2 += 2)
+            for (int i1 = 0; i1 < n[a1]; i1 += 2) {
+                Vec3 o = Vec3::Zero();
+                o[a1] = b.min[a1] + (i1 + 0.5) * h;
+                o[a2] = b.min[a2] + (i2 + 0.5) * h;
+                if (o.x() < 6 || o.x() > 15) continue;  // the rays of X run through the cut anyway
+                const auto ivs = s.rayIntervals(d, i1, i2);
+                for (std::size_t k = 0; k < ivs.size(); ++k)
+                    for (int side = 0; side < 2; ++side) {
+                        const double t = side ? ivs[k].hi : ivs[k].lo;
+                        Vec3 p = o;
+                        p[d] = t;
+                        // Ends on the stock's own surface are sampled across it at h.
+                        if (std::abs(std::hypot(p.y(), p.z()) - 6.0) < 2 * h || p.x() < 2 * h || p.x() > 20 - 2 * h)
+                            continue;
+                        if (ivs[k].hi - ivs[k].lo < 2 * eps) continue;
+                        // Within eps of the true boundary (in 3-D: along a grazing ray the
+                        // distance along it is much longer): a plane within eps of p is
+                        // crossed by one of the axis offsets of sqrt(3) eps.
+                        bool in = false, out = false;
+                        for (int ax = 0; ax < 3; ++ax)
+                            for (double sg : {-1.0, 1.0}) {
+                                Vec3 q = p;
+                                q[ax] += sg * std::sqrt(3.0) * eps;
+                                (material(q) ? in : out) = true;
+                            }
+                        EXPECT_TRUE(in && out) << "grid " << d << " ray (" << i1 << ", " << i2 << ") end " << t;
+                        ++checked;
+                    }
+            }
+    }
+    EXPECT_GT(checked, 300);
 }
 
 TEST_P(DexelSweepShapes, RemovedVolumesAddUpToTheVolumeDrop)

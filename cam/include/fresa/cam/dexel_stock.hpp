@@ -90,9 +90,16 @@ public:
     /// spheres (ball end; bull corner sampled as spheres on its circle, spaced so that the
     /// scallop between them stays below min(chordTolerance, resolution/4)) sweep exact
     /// capsules between their exact end positions; cylinders translate along the chord
-    /// with the mid-step axis, sliced along the axis so that each slice's tilt error stays
-    /// within chordTolerance/2 (a cylinder swept along a segment is convex: its ray
-    /// interval is computed exactly). Without A motion the sweep is exact per ray.
+    /// with the mid-step axis (a cylinder swept along a segment is convex: its ray
+    /// interval is computed exactly), so at a step's ends they are tilted by half the
+    /// step angle about their mid height. The flat disc at the tip (a flat end, a bull's
+    /// bottom inside its corner) then has its rim off along the axis by radius x
+    /// angle/2: the steps keep that within chordTolerance/4 and the slices' own tilt
+    /// within chordTolerance/4, so a flat or bull sweep stays within chordTolerance of
+    /// the helical sweep; a ball's cylinder meets the sphere where both are vertical (its
+    /// rim's tilt is second order), its slices' tilt stays within chordTolerance/2. Not
+    /// bounded: the flute top plane (radius x angle/2; the shank check covers it).
+    /// Without A motion the sweep is exact per ray.
     /// Returns the removed volume, mm^3 (interval length removed x cell area, averaged
     /// over the three grids). Throws core::UsageError for a bad cutter or tolerance.
     /// Cost: only the rays under each primitive's footprint are visited (per row, not the
