@@ -52,6 +52,19 @@ const std::vector<Command>& commands()
          "Loads a rigged character (glTF/GLB through tinygltf; FBX, X, Collada and others through "
          "assimp) and prints its joints as a tree with the number of vertices each influences.",
          {}, &runSkeleton},
+        {"compose", "compose rigged characters: remove, detach, replace on joints (SkinMixer)",
+         "fresa compose --in A --in B --op replace:A:JOINT:B:JOINT[:h] --op remove:A:JOINT ... -o OUT.glb "
+         "[--fabrication OUT.stl] [options]",
+         "Loads the characters (glTF/GLB, FBX, X, Collada), performs the queued operations together (seed 4.2.7: "
+         "one field per operation; a replace moves the donor so the two joints' rest poses match) and writes the "
+         "composed character as glTF 2.0 (mesh, skeleton, weights, inverse bind matrices). Inputs are named by file "
+         "stem or 0-based index, joints as in the files (fresa skeleton FILE); root and leaf joints are refused. "
+         "glTF stores triangles: the polygon (quad) layout is written as OUT's stem + .obj beside it (same vertex "
+         "order, named in meshes[0].extras.fresaPolygonLayout). The new surface is triangles (the quadrangulation "
+         "of seed 4.2.5 is not done yet). --fabrication writes the rest-pose surface re-meshed closed and manifold "
+         "(union of the components) for fresa plan. Prints the stage times of seed Table 4.1. Outputs are written "
+         "only when everything succeeded, each atomically. Exit 1 for bad input, 2 for usage errors.",
+         composeParams(), &runCompose},
         {"demo-model", "write the procedural demo figurine", "fresa demo-model OUT [options]",
          "Writes the demo figurine that ships with Fresa (resources/demo/figurine.stl is this "
          "command's output with the defaults).",
@@ -75,13 +88,14 @@ const std::vector<Command>& commands()
         {"ports", "list the serial ports (for connecting a machine)", "fresa ports",
          "Lists the serial ports with their transport, USB VID:PID, serial number and description.",
          {}, &runPorts},
-        {"bench", "run a benchmark and print its figures", "fresa bench io|plan|job|verify|send|ui [options]",
+        {"bench", "run a benchmark and print its figures", "fresa bench io|plan|job|verify|send|ui|compose [options]",
          "io: reading speed (MB/s) of kitten.obj from the shared data and of a generated "
          "1M-triangle binary STL. plan: the planning phases on every shared model beside the "
          "paper's Table A.1 timings. job: drop-cutter points/s on a 148 K-triangle kitten and the whole "
          "kitten job. verify: the kitten job simulated and compared at 0.05 mm. send: streaming over a simulated 115,200-baud pty to the simulated "
          "controller: lines/s against the link's capacity, buffer fill, sender CPU. ui: the window's event-loop "
-         "lateness while it plans the kitten in the background (needs a display: xvfb-run -a).",
+         "lateness while it plans the kitten in the background (needs a display: xvfb-run -a). compose: the "
+         "SkinMixer operations on the assimp test characters with the stage times of seed Table 4.1.",
          benchParams(), &runBench},
     };
     return list;

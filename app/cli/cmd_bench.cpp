@@ -3,6 +3,8 @@
 #include "cli/args.hpp"
 #include "cli/cmd_bench_send.hpp"
 #include "cli/commands.hpp"
+#include "fresa/composer/character_io.hpp"
+#include "fresa/composer/compose.hpp"
 #include "fresa/core/check.hpp"
 #include "fresa/core/demo_model.hpp"
 #include "fresa/core/io.hpp"
@@ -96,6 +98,57 @@ const std::vector<core::ParamInfo>& benchParams()
 
 namespace {
 
+/// `fresa bench compose`: the SkinMixer pipeline per operation on the Debian test
+/// characters (assimp-testmodels), with the stage times of seed Table 4.1 (FE fields, SB
+/// surface and stitching, BQ quadrangulation, WB weights) and the process's peak memory.
+int runBenchCompose()
+{
+    namespace c = fresa::composer;
+    const std::filesystem::path dir = "/usr/share/assimp/models/X";
+    const std::filesystem::path bcnFile = dir / "BCN_Epileptic.X", wusonFile = dir / "Testwuson.X";
+    for (const auto& f : {bcnFile, wusonFile})
+        if (!std::filesystem::exists(f)) throw core::InputError(f, "not found (Debian package assimp-testmodels)");
+    const c::Character bcn = c::loadCharacter(bcnFile), wuson = c::loadCharacter(wusonFile);
+    struct Case {
+        const char* what;
+        std::vector<c::Character> inputs;
+        std::vector<c::ComposeOperation> ops;
+    };
+    const auto joint = [](const c::Character& ch, const char* name) {
+        const int j = c::findJoint(ch, name);
+        if (j < 0) throw core::InputError(std::string("bench compose: no joint ") + name + " in " + ch.name);
+        return j;
+    };
+    const auto op = [](c::Operation o, int input, int j, int donor = -1, int donorJoint = -1) {
+        c::ComposeOperation x;
+        x.operation = o;
+        x.input = input;
+        x.joint = j;
+        x.donorInput = donor;
+        x.donorJoint = donorJoint;
+        return x;
+    };
+    std::vector<Case> cases;
+    cases.push_back({"remove BCN B_Knee_Left", {bcn}, {op(c::Operation::Remove, 0, joint(bcn, "B_Knee_Left"))}});
+    cases.push_back({"detach Testwuson Spine_Front05", {wuson}, {op(c::Operation::Detach, 0, joint(wuson, "Spine_Front05"))}});
+    cases.push_back({"replace BCN knee <- BCN knee", {bcn, bcn},
+                     {op(c::Operation::Replace, 0, joint(bcn, "B_Knee_Left"), 1, joint(bcn, "B_Knee_Left"))}});
+    cases.push_back({"replace Testwuson HindLeg_L_02 <- BCN knee", {wuson, bcn},
+                     {op(c::Operation::Replace, 0, joint(wuson, "HindLeg_L_02"), 1, joint(bcn, "B_Knee_Left"))}});
+    std::printf("fresa bench compose  (seed Table 4.1 columns; paper: laptop i7, 4.1-15.6 s per composition)\n");
+    std::printf("  %-44s %7s %7s %7s %7s %8s %9s\n", "operation", "FE s", "SB s", "BQ s", "WB s", "total s", "peak MiB");
+    for (Case& k : cases) {
+        core::NullProgress quiet;
+        const c::ComposeResult r = c::compose(std::move(k.inputs), k.ops, {}, quiet);
+        const c::StageTimes& t = r.statistics.times;
+        std::printf("  %-44s %7.2f %7.2f %7.2f %7.2f %8.2f %9.0f\n", k.what, t.selection + t.fields, t.surface,
+                    t.quadrangulation, t.weights, t.total, static_cast<double>(r.statistics.peakMemoryBytes) / 1048576.0);
+    }
+    std::printf("  paper (FE/SB/BQ/WB/total s): Elephant-Timmy 1.5/2.1/1.9/1.0/6.5, Timmy-Crypto leg 0.8/1.4/1.2/0.7/4.1,\n"
+                "  Crypto-Zlorp 1.1/1.9/1.4/0.9/5.3 (target: <= half). BQ is 0: quadrangulation (4.2.5) is not done yet.\n");
+    return Success;
+}
+
 /// `fresa bench ui`: the window plans the kitten in the background (seed defaults) while a
 /// 10 ms timer measures how late the UI thread answers (GuiOptions::latencyReport). Needs a
 /// display: run it under `xvfb-run -a`.
@@ -135,7 +188,9 @@ int runBench(const std::vector<std::string>& words, const GuiLauncher& gui)
     if (what == "verify") return runBenchVerify(p.data);
     if (what == "send") return runBenchSend(p.lines, p.baud);
     if (what == "ui") return runBenchUi(p.data, gui);
-    if (what != "io") throw core::UsageError("unknown benchmark '" + what + "'; available: io, plan, job, verify, send, ui");
+    if (what == "compose") return runBenchCompose();
+    if (what != "io")
+        throw core::UsageError("unknown benchmark '" + what + "'; available: io, plan, job, verify, send, ui, compose");
 
     std::printf("fresa bench io  (%d runs per case, %u hardware threads)\n", p.repeat,
                 std::max(1u, std::thread::hardware_concurrency()));

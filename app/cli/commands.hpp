@@ -37,6 +37,8 @@ int runVerify(const std::vector<std::string>& words, const GuiLauncher&);
 int runBenchVerify(const std::string& dataDir, double resolution = 0.05);
 const std::vector<core::ParamInfo>& verifyParams();
 int runSkeleton(const std::vector<std::string>& words, const GuiLauncher&);
+int runCompose(const std::vector<std::string>& words, const GuiLauncher&);
+const std::vector<core::ParamInfo>& composeParams();
 int runPorts(const std::vector<std::string>& words, const GuiLauncher&);
 int runDemoModel(const std::vector<std::string>& words, const GuiLauncher&);
 
