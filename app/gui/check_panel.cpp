@@ -7,6 +7,8 @@
 
 #include <QBrush>
 #include <QColor>
+#include <QComboBox>
+#include <QHBoxLayout>
 #include <QHeaderView>
 #include <QIcon>
 #include <QLabel>
@@ -14,6 +16,8 @@
 #include <QPixmap>
 #include <QTreeWidget>
 #include <QVBoxLayout>
+
+#include "fresa/core/params.hpp"
 
 #include <algorithm>
 
@@ -87,11 +91,16 @@ QString legendHtml()
     return html + QStringLiteral("</table>");
 }
 
+/// The units offered, in the combo's order.
+constexpr core::Unit offeredUnits[] = {core::Unit::Millimetre, core::Unit::Centimetre, core::Unit::Metre,
+                                       core::Unit::Inch};
+
 } // namespace
 
 CheckPanel::CheckPanel(QWidget* parent)
     : QWidget(parent), title_(new QLabel(this)), verdict_(new QLabel(this)), tree_(new QTreeWidget(this)),
-      legend_(new QLabel(this))
+      legend_(new QLabel(this)), unitsRow_(new QWidget(this)), unitsBox_(new QComboBox(unitsRow_)),
+      unitsHint_(new QLabel(this))
 {
     auto* layout = new QVBoxLayout(this);
     layout->setContentsMargins(6, 6, 6, 6);
@@ -113,6 +122,29 @@ CheckPanel::CheckPanel(QWidget* parent)
     legend_->setTextFormat(Qt::RichText);
     layout->addWidget(title_);
     layout->addWidget(verdict_);
+    // Units: the file's numbers are read as mm unless the user says otherwise.
+    auto* unitsLayout = new QHBoxLayout(unitsRow_);
+    unitsLayout->setContentsMargins(0, 0, 0, 0);
+    auto* unitsLabel = new QLabel(tr("File units:"), unitsRow_);
+    unitsBox_->setObjectName(QStringLiteral("unitsChoice"));
+    for (const core::Unit u : offeredUnits)
+        unitsBox_->addItem(QString::fromLatin1(core::unitName(u)), static_cast<int>(u));
+    unitsBox_->setToolTip(tr("The file does not say its length unit. Pick the one it was made in: the model is "
+                             "rescaled to millimetres (1 unit = 1 mm, 10 mm, 1000 mm or 25.4 mm)."));
+    unitsLayout->addWidget(unitsLabel);
+    unitsLayout->addWidget(unitsBox_);
+    unitsLayout->addStretch(1);
+    unitsHint_->setWordWrap(true);
+    unitsHint_->setObjectName(QStringLiteral("unitsHint"));
+    connect(unitsBox_, qOverload<int>(&QComboBox::currentIndexChanged), this, [this](int index) {
+        if (settingUnits_ || index < 0) return;
+        const auto unit = static_cast<core::Unit>(unitsBox_->itemData(index).toInt());
+        if (unit == (chosen_ == core::Unit::Unknown ? core::Unit::Millimetre : chosen_)) return;
+        chosen_ = unit;
+        Q_EMIT unitsChosen(core::unitToMillimetres(unit), unit);
+    });
+    layout->addWidget(unitsRow_);
+    layout->addWidget(unitsHint_);
     layout->addWidget(tree_, 1);
     layout->addWidget(legend_);
     clear();
@@ -124,12 +156,63 @@ void CheckPanel::clear()
     verdict_->setText(tr("Open a mesh (File > Open, or drop a file on the window) to check it."));
     verdict_->setStyleSheet({});
     tree_->clear();
+    resetUnitsChoice();
+    reportName_.clear();
+    unitsRow_->hide();
+    unitsHint_->hide();
+}
+
+void CheckPanel::resetUnitsChoice()
+{
+    chosen_ = core::Unit::Unknown;
+    settingUnits_ = true;
+    unitsBox_->setCurrentIndex(0);
+    settingUnits_ = false;
+}
+
+bool CheckPanel::chooseUnit(core::Unit unit)
+{
+    const int index = unitsBox_->findData(static_cast<int>(unit));
+    if (index < 0) return false;
+    if (index == unitsBox_->currentIndex() && chosen_ == core::Unit::Unknown && unit == core::Unit::Millimetre) {
+        chosen_ = unit;  // "mm" confirmed: the numbers stay as they are
+        Q_EMIT unitsChosen(1.0, unit);
+        return true;
+    }
+    unitsBox_->setCurrentIndex(index);  // emits unitsChosen through the combo
+    return true;
+}
+
+bool CheckPanel::unitsChoiceVisible() const { return !unitsRow_->isHidden(); }
+
+void CheckPanel::showUnitsChoice(const core::CheckReport& r)
+{
+    const bool offer = !r.units.declared || chosen_ != core::Unit::Unknown;
+    unitsRow_->setVisible(offer);
+    unitsHint_->setVisible(offer);
+    if (!offer) return;
+    settingUnits_ = true;
+    unitsBox_->setCurrentIndex(
+        std::max(0, unitsBox_->findData(static_cast<int>(chosen_ == core::Unit::Unknown ? core::Unit::Millimetre : chosen_))));
+    settingUnits_ = false;
+    if (chosen_ != core::Unit::Unknown) {
+        unitsHint_->setText(tr("<small>Chosen: 1 file unit = %1 mm.</small>")
+                                .arg(qs(core::formatNumber(core::unitToMillimetres(chosen_)))));
+    } else if (r.units.unit != core::Unit::Unknown && r.units.unit != core::Unit::Millimetre) {
+        unitsHint_->setText(tr("<small>Read as mm; the size suggests <b>%1</b>. %2</small>")
+                                .arg(QString::fromLatin1(core::unitName(r.units.unit)), qs(r.units.reason).toHtmlEscaped()));
+    } else {
+        unitsHint_->setText(tr("<small>The file does not say its unit; read as mm.</small>"));
+    }
 }
 
 void CheckPanel::setReport(const QString& name, const core::CheckReport& r, double seconds)
 {
     title_->setText(name);
     tree_->clear();
+    if (name != reportName_) resetUnitsChoice();
+    reportName_ = name;
+    showUnitsChoice(r);
 
     const std::size_t problems = r.boundaryEdgeCount + r.nonManifoldEdgeCount + r.nonManifoldVertexCount +
                                  r.inconsistentEdgeCount + r.degenerateFaceCount +
@@ -176,12 +259,14 @@ void CheckPanel::setReport(const QString& name, const core::CheckReport& r, doub
     addRow(model, tr("Volume"), r.volume ? qs(fixed(*r.volume, 1) + " mm³") : tr("— (not closed)"),
            r.volume ? Severity::Neutral : Severity::Warning);
     // A guessed unit is shown as a guess: the file did not say, and the user may need to.
-    const QString unitText = r.units.unit == core::Unit::Unknown
+    const QString unitText = chosen_ != core::Unit::Unknown
+                                 ? QString::fromLatin1(core::unitName(chosen_)) + tr(" (chosen)")
+                             : r.units.unit == core::Unit::Unknown
                                  ? tr("unknown")
                                  : QString::fromLatin1(core::unitName(r.units.unit)) +
                                        (r.units.declared ? QString() : tr(" (guess)"));
     addRow(model, tr("Units"), unitText,
-           r.units.unit == core::Unit::Millimetre && r.units.declared ? Severity::Ok : Severity::Warning,
+           (r.units.unit == core::Unit::Millimetre && r.units.declared) || chosen_ != core::Unit::Unknown ? Severity::Ok : Severity::Warning,
            qs(r.units.reason));
     addRow(model, tr("Load + check time"), qs(fixed(seconds, 2) + " s"));
 

@@ -10,6 +10,7 @@
 #include "gui/param_undo.hpp"
 #include "gui/plan_panel.hpp"
 #include "gui/progress_widget.hpp"
+#include "gui/saliency_brush.hpp"
 #include "gui/simulate_panel.hpp"
 #include "gui/text_format.hpp"
 
@@ -35,6 +36,7 @@
 
 #include <unistd.h>
 
+#include "fresa/core/check.hpp"
 #include "fresa/core/error.hpp"
 #include "fresa/core/hash.hpp"
 #include "fresa/machine/profile.hpp"
@@ -209,6 +211,19 @@ MainWindow::MainWindow(bool interactive, QWidget* parent)
     planPanel_->watch([this](const std::vector<ParamChange>& changes) { pushEdit(planPanelId, changes); });
     jobPanel_->watch([this](const std::vector<ParamChange>& changes) { pushEdit(jobPanelId, changes); });
     connect(undo_, &QUndoStack::cleanChanged, this, &MainWindow::updateModified);
+    // Model workspace: the units of a file that has none, the stock drawn around the model.
+    connect(panel_, &CheckPanel::unitsChosen, this, [this](double k, core::Unit) { applyUnits(k); });
+    connect(planPanel_, &PlanPanel::stockPreviewChanged, this,
+            [this] { if (model_) view_->setStockPreview(planPanel_->stockPreview()); });
+    // Plan workspace: the saliency brush paints in the view; Apply writes the file and re-plans.
+    connect(planPanel_, &PlanPanel::brushToggled, view_, &ModelView::setBrushActive);
+    connect(planPanel_, &PlanPanel::brushRadiusChanged, view_, &ModelView::setBrushRadius);
+    connect(planPanel_, &PlanPanel::brushEraseToggled, view_, &ModelView::setBrushErasing);
+    connect(planPanel_, &PlanPanel::brushClearRequested, view_, &ModelView::clearBrush);
+    connect(view_, &ModelView::brushPainted, planPanel_, &PlanPanel::setBrushPainted);
+    connect(planPanel_, &PlanPanel::brushApplyRequested, this, [this] {
+        if (SaliencyBrush* brush = view_->saliencyBrush()) planPanel_->applySaliency(brush->values());
+    });
     connect(planPanel_, &PlanPanel::planRequested, this, &MainWindow::startPlan);
     connect(jobPanel_, &JobPanel::jobRequested, this, &MainWindow::startJob);
     connect(jobPanel_, &JobPanel::exportRequested, this, &MainWindow::showExportDialog);
@@ -246,7 +261,12 @@ MainWindow::MainWindow(bool interactive, QWidget* parent)
     }
 }
 
-MainWindow::~MainWindow() = default;
+MainWindow::~MainWindow()
+{
+    // The undo stack is a child, deleted by ~QWidget after this body: its destructor emits
+    // cleanChanged, which must not reach this half-destroyed window.
+    undo_->disconnect(this);
+}
 
 void MainWindow::createActions()
 {
@@ -415,12 +435,17 @@ void MainWindow::onLoaded(const std::shared_ptr<LoadedModel>& model)
 {
     progress_->finish();
     model_ = model;
+    asRead_ = model;
     ++modelId_;
     dropPlan();
+    panel_->resetUnitsChoice();
+    // A saliency file painted for the previous model has its face count: not this one's.
+    if (!restore_) planPanel_->setQuietly("saliency-file", "");
     const QString name = QFileInfo(model->path).fileName();
     view_->setModel(model->mesh, model->report);
     view_->setEdgesVisible(edgesAction_->isChecked());
     view_->setProblemsVisible(problemsAction_->isChecked());
+    view_->setStockPreview(planPanel_->stockPreview());
     panel_->setReport(name, model->report, model->seconds);
     statusFile_->setText(tr("%1 — %2 faces, %3 vertices")
                              .arg(name, QString::fromStdString(count(model->mesh.faceCount())),
@@ -528,6 +553,8 @@ void MainWindow::onPlanFinished(const std::shared_ptr<PlanOutcome>& outcome)
     view_->setPlan(outcome->segmentation, outcome->plan.fit.centre, outcome->plan.axis.axis, stock.diameter,
                    stock.length);
     view_->setSaliencyColouring(planPanel_->saliencyView());
+    view_->setBrushRadius(planPanel_->brushRadius());
+    view_->setBrushActive(planPanel_->brushActive());
     planPanel_->showOutcome(*outcome);
     statusBar()->showMessage(tr("Planned: %n chart(s)", nullptr, static_cast<int>(outcome->plan.segmentation.charts.size())),
                              8000);
@@ -866,6 +893,29 @@ void MainWindow::showAbout()
 } // namespace fresa::app
 
 namespace fresa::app {
+
+void MainWindow::applyUnits(double fileToMillimetres)
+{
+    if (!asRead_ || loader_.busy()) return;
+    // From the numbers as read, never from an earlier choice: choosing twice does not compound.
+    auto scaled = std::make_shared<LoadedModel>(*asRead_);
+    for (auto& v : scaled->mesh.vertices) v *= fileToMillimetres;
+    scaled->mesh.units = core::Unit::Millimetre;
+    scaled->report = core::checkMesh(scaled->mesh);
+    if (planWorker_.busy()) planWorker_.invalidate();
+    if (jobWorker_.busy() || pendingJob_) {
+        jobWorker_.invalidate();
+        pendingJob_ = false;
+    }
+    model_ = scaled;
+    ++modelId_;
+    dropPlan();
+    const QString name = QFileInfo(scaled->path).fileName();
+    view_->setModel(scaled->mesh, scaled->report);
+    view_->setStockPreview(planPanel_->stockPreview());
+    panel_->setReport(name, scaled->report, scaled->seconds);
+    statusBar()->showMessage(tr("%1 read as %2 mm per file unit").arg(name).arg(fileToMillimetres), 8000);
+}
 
 void MainWindow::workspaceShown(Workspace workspace)
 {

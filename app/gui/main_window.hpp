@@ -154,10 +154,12 @@ private:
     void finishRestore(const QString& failure = {});
     void writeProjectResults(Project& project, const std::filesystem::path& file);
     void workspaceShown(Workspace workspace);
+    void applyUnits(double fileToMillimetres);
 
     bool interactive_;
     MeshLoader loader_;
     std::shared_ptr<LoadedModel> model_;  ///< the model on screen (kept when a load fails)
+    std::shared_ptr<const LoadedModel> asRead_;  ///< the model as read (before a units choice)
     ModelView* view_;
     CheckPanel* panel_;
     QDockWidget* dock_;

@@ -3,8 +3,11 @@
 
 #include "gui/highlight_colors.hpp"
 #include "gui/job_worker.hpp"
+#include "gui/saliency_brush.hpp"
 #include "gui/text_format.hpp"
 #include "gui/vtk_adapter.hpp"
+
+#include "fresa/core/error.hpp"
 
 #include <QResizeEvent>
 #include <QSurfaceFormat>
@@ -50,6 +53,10 @@
 #include <vtkSphereSource.h>
 #include <vtkTransformPolyDataFilter.h>
 #include <vtkObjectFactory.h>
+#include <vtkCallbackCommand.h>
+#include <vtkCellPicker.h>
+#include <vtkCommand.h>
+#include <vtkStaticCellLocator.h>
 
 #include <algorithm>
 #include <array>
@@ -122,6 +129,43 @@ struct ModelView::Impl {
     vtkNew<vtkTransform> stockPlacement;
     vtkNew<vtkTransform> machineFrame;  ///< prepared-model frame -> machine frame (axis = X)
     bool hasPlan = false;
+    /// The plan surface with its normals, the mapper's own input (no pipeline upstream),
+    /// so that repainting its saliency re-uploads colours without recomputing normals.
+    vtkSmartPointer<vtkPolyData> planSurface;
+    vtkDoubleArray* planSaliency = nullptr;  ///< planSurface's "Scalar" cell array
+    vtkNew<vtkStaticCellLocator> planLocator;
+    vtkNew<vtkCellPicker> picker;
+
+    // The saliency brush.
+    std::unique_ptr<SaliencyBrush> brush;
+    bool brushOn = false;
+    bool brushErase = false;
+    bool stroking = false;
+    double brushRadius = 3.0;
+    vtkNew<vtkSphereSource> brushSphere;
+    vtkNew<vtkActor> brushCursor;
+    bool cursorShown = false;
+    vtkNew<vtkCallbackCommand> mouse;
+    ModelView* owner = nullptr;
+    static void onMouse(vtkObject* caller, unsigned long event, void* self, void* callData);
+    void setupBrush();
+    bool brushing() const { return brushOn && brush != nullptr && showingPlan(); }
+
+    // The stock preview of the Model scene.
+    std::optional<StockPreview> preview;
+    std::optional<StockPreviewFit> previewFit;
+    std::shared_ptr<const core::Mesh> previewMesh;  ///< the opened model (for the fit)
+    vtkNew<vtkCylinderSource> previewSurface;
+    vtkNew<vtkActor> previewSurfaceActor;
+    vtkNew<vtkCylinderSource> previewWire;
+    vtkNew<vtkActor> previewWireActor;
+    vtkNew<vtkTransform> previewPlacement;
+    vtkNew<vtkLineSource> previewAxisLine;
+    vtkNew<vtkActor> previewAxisActor;
+    vtkNew<vtkTextActor> previewLabel;
+    void setupPreview();
+    void updatePreview();
+    bool previewShown() const { return shown() == 1 && previewFit.has_value(); }
     // The toolpath scene (work coordinates of the shown setup).
     std::shared_ptr<const cam::Job> job;
     std::vector<int> jobFaceChart;  ///< per face of the job's model: chart id (-1: none)
@@ -325,6 +369,8 @@ void ModelView::Impl::setupScene()
     setupPlanScene();
     setupJobScene();
     setupSimulateScene();
+    setupPreview();
+    setupBrush();
 
     emptyHint->SetInput("Open a mesh: File > Open (Ctrl+O), or drop a file here");
     styleText(emptyHint->GetTextProperty(), 20, Colour{235, 238, 242});
@@ -958,6 +1004,11 @@ void ModelView::Impl::updateVisibility()
     markerRingActor->SetVisibility(sim && markerShown);
     simTitle->SetVisibility(sim);
     heatBar->SetVisibility(plan && saliencyColouring);
+    const bool previewOn = previewShown();
+    for (vtkActor* a : {previewSurfaceActor.Get(), previewWireActor.Get(), previewAxisActor.Get()})
+        a->SetVisibility(previewOn);
+    previewLabel->SetVisibility(previewOn);
+    brushCursor->SetVisibility(brushing() && cursorShown);
     const std::string simSizeText = "stock \u00d8" + fixed(simDiameter, 1) + " x " + fixed(simLength, 1) + " mm";
     sizeHint->SetText(vtkCornerAnnotation::LowerRight,
                       (sim ? simSizeText : jobShown ? jobSizeText : plan ? planSizeText : modelSizeText).c_str());
@@ -990,6 +1041,7 @@ ModelView::ModelView(QWidget* parent) : QWidget(parent), d_(std::make_unique<Imp
     auto* layout = new QVBoxLayout(this);
     layout->setContentsMargins(0, 0, 0, 0);
     d_->widget = new QVTKOpenGLNativeWidget(this);
+    d_->owner = this;
     layout->addWidget(d_->widget);
     d_->setupScene();
     d_->updateVisibility();
@@ -1041,6 +1093,8 @@ void ModelView::setModel(const core::Mesh& mesh, const core::CheckReport& report
         d_->modelSizeText = text;
     }
     d_->hasModel = true;
+    d_->previewMesh = std::make_shared<const core::Mesh>(mesh);
+    d_->updatePreview();
     d_->updateVisibility();
     setDirection(Direction::Iso);
 }
@@ -1049,6 +1103,24 @@ void ModelView::setPlan(const core::Mesh& segmentation, const core::Vec3& centre
                         double stockDiameter, double stockLength)
 {
     d_->planNormals->SetInputData(toPolyData(segmentation));
+    d_->planNormals->Update();
+    d_->planSurface = vtkSmartPointer<vtkPolyData>::New();
+    d_->planSurface->DeepCopy(d_->planNormals->GetOutput());
+    d_->planSaliency = vtkDoubleArray::SafeDownCast(d_->planSurface->GetCellData()->GetArray("Scalar"));
+    d_->planMapper->SetInputData(d_->planSurface);
+    d_->planLocator->SetDataSet(d_->planSurface);
+    d_->planLocator->BuildLocator();
+    d_->brush.reset();
+    d_->cursorShown = false;
+    d_->stroking = false;
+    if (d_->planSaliency != nullptr && segmentation.faceAttr.scalar.size() == segmentation.faceCount() &&
+        d_->planSaliency->GetNumberOfTuples() == static_cast<vtkIdType>(segmentation.faceCount())) {
+        try {
+            d_->brush = std::make_unique<SaliencyBrush>(segmentation, segmentation.faceAttr.scalar);
+        } catch (const core::Error&) {
+            d_->brush.reset();  // values outside [0, 1]: no brush for this plan
+        }
+    }
     d_->updatePlanColouring();
 
     // Drawn in the machine frame (ARCHITECTURE.md): the rotation axis is machine X through
@@ -1103,6 +1175,12 @@ void ModelView::clearPlan()
     const int was = d_->shown();
     d_->hasPlan = false;
     d_->planNormals->SetInputData(vtkSmartPointer<vtkPolyData>::New());
+    d_->planSurface = vtkSmartPointer<vtkPolyData>::New();
+    d_->planSaliency = nullptr;
+    d_->planMapper->SetInputData(d_->planSurface);
+    d_->brush.reset();
+    d_->stroking = false;
+    d_->cursorShown = false;
     d_->updateVisibility();
     if (was != d_->shown()) fit();
 }
@@ -1202,6 +1280,8 @@ void ModelView::setSaliencyColouring(bool saliency)
 void ModelView::clearModel()
 {
     d_->hasModel = false;
+    d_->previewMesh.reset();
+    d_->updatePreview();
     d_->updateVisibility();
     d_->render();
 }
@@ -1230,6 +1310,17 @@ void ModelView::fit()
     if (shown == 0) return;
     // Fit to the model (and the stock), not to the overlays or the text: ResetCamera(bounds).
     double* bounds = shown == 4 ? d_->simBounds : shown == 3 ? d_->jobBounds : shown == 2 ? d_->planBounds : d_->bounds;
+    double withStock[6];
+    if (shown == 1 && d_->previewShown()) {
+        // The model and the stock drawn around it.
+        double cylinder[6];
+        d_->previewSurfaceActor->GetBounds(cylinder);
+        for (int i = 0; i < 3; ++i) {
+            withStock[2 * i] = std::min(bounds[2 * i], cylinder[2 * i]);
+            withStock[2 * i + 1] = std::max(bounds[2 * i + 1], cylinder[2 * i + 1]);
+        }
+        bounds = withStock;
+    }
     d_->renderer->ResetCamera(bounds);
     d_->renderer->ResetCameraClippingRange(bounds);
     d_->render();
@@ -1457,6 +1548,259 @@ void ModelView::clearSimulation()
 }
 
 bool ModelView::hasSimulation() const { return d_->simActive; }
+
+// --- The stock preview --------------------------------------------------------------------
+
+void ModelView::Impl::setupPreview()
+{
+    // As the Plan scene's stock, a touch stronger: here it is the subject.
+    previewSurface->SetResolution(96);
+    previewSurface->CappingOn();
+    vtkNew<vtkPolyDataMapper> surfaceMapper;
+    surfaceMapper->SetInputConnection(previewSurface->GetOutputPort());
+    previewSurfaceActor->SetMapper(surfaceMapper);
+    previewSurfaceActor->GetProperty()->SetColor(0.80, 0.86, 0.95);
+    previewSurfaceActor->GetProperty()->SetOpacity(0.22);
+    previewSurfaceActor->GetProperty()->SetSpecular(0.0);
+    previewSurfaceActor->SetUserTransform(previewPlacement);
+    previewSurfaceActor->VisibilityOff();
+    renderer->AddActor(previewSurfaceActor);
+    previewWire->SetResolution(24);
+    previewWire->CappingOn();
+    vtkNew<vtkPolyDataMapper> wireMapper;
+    wireMapper->SetInputConnection(previewWire->GetOutputPort());
+    previewWireActor->SetMapper(wireMapper);
+    previewWireActor->GetProperty()->SetRepresentationToWireframe();
+    previewWireActor->GetProperty()->SetColor(0.90, 0.93, 0.98);
+    previewWireActor->GetProperty()->SetOpacity(0.45);
+    previewWireActor->GetProperty()->LightingOff();
+    previewWireActor->SetUserTransform(previewPlacement);
+    previewWireActor->VisibilityOff();
+    renderer->AddActor(previewWireActor);
+    vtkNew<vtkPolyDataMapper> axisMapper;
+    axisMapper->SetInputConnection(previewAxisLine->GetOutputPort());
+    previewAxisActor->SetMapper(axisMapper);
+    previewAxisActor->GetProperty()->SetColor(1.0, 0.97, 0.86);
+    previewAxisActor->GetProperty()->SetLineWidth(3.0);
+    previewAxisActor->GetProperty()->LightingOff();
+    previewAxisActor->VisibilityOff();
+    renderer->AddActor(previewAxisActor);
+    styleText(previewLabel->GetTextProperty(), 15, Colour{240, 242, 246});
+    previewLabel->GetTextProperty()->ShadowOff();
+    previewLabel->GetTextProperty()->SetBackgroundColor(0.10, 0.11, 0.13);
+    previewLabel->GetTextProperty()->SetBackgroundOpacity(0.6);
+    previewLabel->GetTextProperty()->SetJustificationToRight();
+    previewLabel->GetTextProperty()->SetVerticalJustificationToTop();
+    previewLabel->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
+    previewLabel->SetPosition(0.985, 0.975);
+    previewLabel->VisibilityOff();
+    renderer->AddViewProp(previewLabel);
+}
+
+void ModelView::Impl::updatePreview()
+{
+    previewFit.reset();
+    if (!preview || !previewMesh) return;
+    try {
+        previewFit = previewStock(*previewMesh, *preview);
+    } catch (const core::Error&) {
+        return;  // no faces, zero size: nothing to draw around
+    }
+    const StockPreviewFit& f = *previewFit;
+    for (vtkCylinderSource* c : {previewSurface.Get(), previewWire.Get()}) {
+        c->SetRadius(0.5 * f.diameter);
+        c->SetHeight(f.length);
+        c->SetCenter(0, 0, 0);
+    }
+    // vtkCylinderSource stands along +Y: turn +Y onto the axis, then move to the centre.
+    const Eigen::AngleAxisd turn(Eigen::Quaterniond::FromTwoVectors(core::Vec3::UnitY(), f.axis));
+    previewPlacement->Identity();
+    previewPlacement->PostMultiply();
+    previewPlacement->RotateWXYZ(turn.angle() * 180.0 / std::numbers::pi, turn.axis().x(), turn.axis().y(),
+                                 turn.axis().z());
+    previewPlacement->Translate(f.centre.x(), f.centre.y(), f.centre.z());
+    const double reach = 0.5 * f.length + 0.12 * std::max(f.length, f.diameter);
+    const core::Vec3 a = f.centre - reach * f.axis, b = f.centre + reach * f.axis;
+    previewAxisLine->SetPoint1(a.x(), a.y(), a.z());
+    previewAxisLine->SetPoint2(b.x(), b.y(), b.z());
+    previewLabel->SetInput(f.label.c_str());
+    previewLabel->GetTextProperty()->SetColor(f.fit.fits ? 0.94 : 1.0, f.fit.fits ? 0.95 : 0.62, f.fit.fits ? 0.96 : 0.55);
+}
+
+void ModelView::setStockPreview(const StockPreview& preview)
+{
+    const bool before = d_->previewShown();
+    d_->preview = preview;
+    d_->updatePreview();
+    d_->updateVisibility();
+    if (d_->previewShown() && !before) fit();
+    else d_->queueRender();
+}
+
+void ModelView::clearStockPreview()
+{
+    d_->preview.reset();
+    d_->updatePreview();
+    d_->updateVisibility();
+    d_->queueRender();
+}
+
+std::optional<StockPreviewFit> ModelView::stockPreviewFit() const { return d_->previewFit; }
+
+bool ModelView::stockPreviewShown() const { return d_->previewShown() && d_->previewSurfaceActor->GetVisibility(); }
+
+std::array<double, 6> ModelView::stockPreviewBounds() const
+{
+    std::array<double, 6> b{};
+    d_->previewSurface->Update();
+    d_->previewSurfaceActor->GetBounds(b.data());
+    return b;
+}
+
+std::string ModelView::stockPreviewLabel() const
+{
+    const char* text = d_->previewLabel->GetInput();
+    return d_->previewFit && text != nullptr ? std::string(text) : std::string();
+}
+
+// --- The saliency brush ------------------------------------------------------------------
+
+void ModelView::Impl::setupBrush()
+{
+    brushSphere->SetThetaResolution(24);
+    brushSphere->SetPhiResolution(12);
+    brushSphere->SetRadius(brushRadius);
+    vtkNew<vtkPolyDataMapper> mapper;
+    mapper->SetInputConnection(brushSphere->GetOutputPort());
+    brushCursor->SetMapper(mapper);
+    brushCursor->GetProperty()->SetRepresentationToWireframe();
+    brushCursor->GetProperty()->SetColor(1.0, 1.0, 1.0);
+    brushCursor->GetProperty()->SetOpacity(0.7);
+    brushCursor->GetProperty()->LightingOff();
+    brushCursor->SetUserTransform(machineFrame);  // placed in the segmentation mesh's frame
+    brushCursor->PickableOff();
+    brushCursor->VisibilityOff();
+    renderer->AddActor(brushCursor);
+
+    picker->SetTolerance(0.0);
+    picker->PickFromListOn();
+    picker->AddPickList(planActor);
+    picker->AddLocator(planLocator);
+
+    // Ahead of the trackball style (priority 0): while brushing, the left button paints.
+    mouse->SetCallback(&Impl::onMouse);
+    mouse->SetClientData(this);
+    vtkRenderWindowInteractor* i = window->GetInteractor();
+    for (unsigned long e : {vtkCommand::LeftButtonPressEvent, vtkCommand::MouseMoveEvent, vtkCommand::LeftButtonReleaseEvent})
+        i->AddObserver(e, mouse, 1.0);
+}
+
+void ModelView::Impl::onMouse(vtkObject* caller, unsigned long event, void* self, void*)
+{
+    auto* d = static_cast<Impl*>(self);
+    d->mouse->SetAbortFlag(0);
+    auto* interactor = vtkRenderWindowInteractor::SafeDownCast(caller);
+    if (interactor == nullptr) return;
+    if (!d->brushing()) {
+        d->stroking = false;
+        return;
+    }
+    const int* p = interactor->GetEventPosition();
+    const bool erase = d->brushErase || interactor->GetShiftKey() != 0;
+    if (event == vtkCommand::LeftButtonPressEvent) {
+        d->stroking = true;
+        d->owner->brushAtPixel(p[0], p[1], erase);
+        d->mouse->SetAbortFlag(1);
+    } else if (event == vtkCommand::LeftButtonReleaseEvent) {
+        if (!d->stroking) return;
+        d->stroking = false;
+        d->mouse->SetAbortFlag(1);
+    } else if (event == vtkCommand::MouseMoveEvent) {
+        if (d->stroking) {
+            d->owner->brushAtPixel(p[0], p[1], erase);
+            d->mouse->SetAbortFlag(1);
+        } else {
+            // Hovering: the cursor follows the surface; the style may still zoom or pan.
+            const auto at = d->owner->pickPlanPoint(p[0], p[1]);
+            d->cursorShown = at.has_value();
+            if (at) d->brushSphere->SetCenter(at->x(), at->y(), at->z());
+            d->brushCursor->SetVisibility(d->brushing() && d->cursorShown);
+            d->queueRender();
+        }
+    }
+}
+
+SaliencyBrush* ModelView::saliencyBrush() const { return d_->brush.get(); }
+
+void ModelView::setBrushActive(bool on)
+{
+    d_->brushOn = on;
+    d_->stroking = false;
+    if (on && !d_->saliencyColouring) setSaliencyColouring(true);
+    d_->updateVisibility();
+    d_->queueRender();
+}
+
+bool ModelView::brushActive() const { return d_->brushOn; }
+
+void ModelView::setBrushRadius(double radiusMm)
+{
+    if (!(radiusMm > 0.0) || !std::isfinite(radiusMm)) return;
+    d_->brushRadius = radiusMm;
+    d_->brushSphere->SetRadius(radiusMm);
+    d_->queueRender();
+}
+
+double ModelView::brushRadius() const { return d_->brushRadius; }
+
+void ModelView::setBrushErasing(bool erasing) { d_->brushErase = erasing; }
+
+std::size_t ModelView::brushAt(const core::Vec3& modelPoint, bool erase)
+{
+    if (!d_->brush) return 0;
+    SaliencyBrush& b = *d_->brush;
+    const std::size_t changed = erase ? b.erase(modelPoint, d_->brushRadius) : b.paint(modelPoint, d_->brushRadius);
+    if (d_->planSaliency != nullptr && !b.lastChanged().empty()) {
+        for (const std::uint32_t f : b.lastChanged()) d_->planSaliency->SetValue(static_cast<vtkIdType>(f), b.values()[f]);
+        d_->planSaliency->Modified();
+        d_->planSurface->Modified();
+    }
+    d_->brushSphere->SetCenter(modelPoint.x(), modelPoint.y(), modelPoint.z());
+    d_->cursorShown = true;
+    d_->updateVisibility();
+    d_->queueRender();
+    Q_EMIT brushPainted(b.paintedCount(), b.faceCount());
+    return changed;
+}
+
+std::optional<core::Vec3> ModelView::pickPlanPoint(int x, int y)
+{
+    if (!d_->showingPlan() || d_->planSurface == nullptr || d_->planSurface->GetNumberOfCells() == 0) return std::nullopt;
+    if (d_->picker->Pick(x, y, 0.0, d_->renderer) == 0 || d_->picker->GetCellId() < 0) return std::nullopt;
+    const double* m = d_->picker->GetMapperPosition();  // the data's own frame: the segmentation mesh's
+    return core::Vec3(m[0], m[1], m[2]);
+}
+
+std::optional<std::size_t> ModelView::brushAtPixel(int x, int y, bool erase)
+{
+    const auto at = pickPlanPoint(x, y);
+    if (!at) return std::nullopt;
+    return brushAt(*at, erase);
+}
+
+void ModelView::clearBrush()
+{
+    if (!d_->brush) return;
+    SaliencyBrush& b = *d_->brush;
+    b.clear();
+    if (d_->planSaliency != nullptr && !b.lastChanged().empty()) {
+        for (const std::uint32_t f : b.lastChanged()) d_->planSaliency->SetValue(static_cast<vtkIdType>(f), b.values()[f]);
+        d_->planSaliency->Modified();
+        d_->planSurface->Modified();
+    }
+    d_->queueRender();
+    Q_EMIT brushPainted(0, b.faceCount());
+}
 
 QImage ModelView::grabView()
 {

@@ -3,6 +3,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #pragma once
 
+#include "gui/model_setup_stock.hpp"
+
 #include "fresa/cam/dexel_stock.hpp"
 #include "fresa/cam/job.hpp"
 #include "fresa/core/check.hpp"
@@ -13,11 +15,15 @@
 
 #include <Eigen/Geometry>
 
+#include <array>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace fresa::app {
+
+class SaliencyBrush;
 
 class ModelView final : public QWidget {
     Q_OBJECT
@@ -138,8 +144,58 @@ public:
     void clearSimulation();
     bool hasSimulation() const;
 
+    // --- The stock preview of the Model scene ---------------------------------------------
+    /// Draws the stock cylinder around the opened model as the planner will place it
+    /// (previewStock: the model scaled to `preview.modelHeight`, fitted on the axis), in the
+    /// model's own frame (the cylinder is drawn at the stock's size / scale), half
+    /// transparent with its outline, the rotation axis as a line through it, and a label
+    /// with the stock size in mm, the scale and whether the model fits. Drawn in the Model
+    /// scene; kept (and recomputed) across setModel; the camera fit includes it. A model
+    /// the preview cannot use (no faces, zero size) shows no cylinder.
+    void setStockPreview(const StockPreview& preview);
+    void clearStockPreview();
+    /// The preview of the current model (none without a preview or a usable model).
+    std::optional<StockPreviewFit> stockPreviewFit() const;
+    /// True when the cylinder is drawn now (Model scene, a model, a preview).
+    bool stockPreviewShown() const;
+    /// The cylinder actor's bounds (xmin, xmax, ymin, ymax, zmin, zmax; mm, model frame).
+    std::array<double, 6> stockPreviewBounds() const;
+    std::string stockPreviewLabel() const;
+
+    // --- The saliency brush of the Plan scene (seed A.3.3, Fig. A.6d) --------------------
+    // setPlan makes a SaliencyBrush on the segmentation mesh (its face scalars are the
+    // computed saliency). While the brush is active, the Plan scene shows the heat map and
+    // the left mouse button paints (Shift: erases) the faces within the radius of the point
+    // under the mouse (a vtkCellPicker with a static cell locator on the plan surface); the
+    // right button still zooms, the middle one pans. A wire sphere shows the brush.
+
+    /// The brush of the plan shown; nullptr without a plan with saliency.
+    SaliencyBrush* saliencyBrush() const;
+    void setBrushActive(bool on);
+    bool brushActive() const;
+    void setBrushRadius(double radiusMm);  ///< mm, > 0 (default 3)
+    double brushRadius() const;
+    void setBrushErasing(bool erasing);
+    /// One dab at `modelPoint` (the segmentation mesh's frame, mm) with the brush radius:
+    /// paints (or erases) and recolours the changed faces. Returns the faces changed; 0
+    /// without a brush. Emits brushPainted.
+    std::size_t brushAt(const core::Vec3& modelPoint, bool erase);
+    /// Picks the plan surface at display pixel (x, y) (VTK display coordinates: device
+    /// pixels from the bottom left) and dabs there; the mouse does this. Returns the faces
+    /// changed; nullopt when nothing of the plan surface is under the pixel.
+    std::optional<std::size_t> brushAtPixel(int x, int y, bool erase);
+    /// The point of the plan surface under display pixel (x, y), in the segmentation
+    /// mesh's frame (mm); nullopt when none.
+    std::optional<core::Vec3> pickPlanPoint(int x, int y);
+    /// Removes all the paint (the computed values come back).
+    void clearBrush();
+
     /// Renders now and returns the view's pixels (for screenshots).
     QImage grabView();
+
+Q_SIGNALS:
+    /// After every dab and clear: how many faces are painted, of how many.
+    void brushPainted(std::size_t painted, std::size_t faces);
 
 protected:
     void resizeEvent(QResizeEvent* event) override;

@@ -3,6 +3,7 @@
 
 #include "gui/plan_worker.hpp"
 #include "gui/param_editors.hpp"
+#include "gui/saliency_brush.hpp"
 #include "gui/swatch.hpp"
 #include "gui/text_format.hpp"
 
@@ -28,6 +29,7 @@
 #include <QScrollArea>
 #include <QSpinBox>
 #include <QSplitter>
+#include <QToolButton>
 #include <QTreeWidget>
 #include <QVBoxLayout>
 
@@ -73,7 +75,16 @@ PlanPanel::PlanPanel(QWidget* parent)
     auto* formLayout = new QVBoxLayout(form);
     formLayout->setContentsMargins(4, 4, 4, 4);
     editors_.addGrouped(infos_, stepOfParameter(), form, formLayout);
+    // The inputs set by hand, first: they change what the steps below do.
+    auto* byHand = new QGroupBox(tr("Rotation axis and saliency by hand"), form);
+    buildAxisBox(byHand);
+    formLayout->insertWidget(0, byHand);
     formLayout->addStretch(1);
+    // The stock preview follows its parameters, whoever changes them (separate from watch).
+    for (const char* name : {"stock-diameter", "stock-length", "model-height"}) {
+        if (auto* spin = qobject_cast<QDoubleSpinBox*>(editors_.widget(name)))
+            connect(spin, qOverload<double>(&QDoubleSpinBox::valueChanged), this, [this] { Q_EMIT stockPreviewChanged(); });
+    }
     auto* scroll = new QScrollArea(this);
     scroll->setWidget(form);
     scroll->setWidgetResizable(true);
@@ -98,7 +109,11 @@ PlanPanel::PlanPanel(QWidget* parent)
     saliencyView_->setObjectName(QStringLiteral("saliencyView"));
     segmentationView_->setToolTip(tr("The model coloured by chart: each colour is milled from one direction"));
     saliencyView_->setToolTip(tr("The per-face saliency (A.3.3) as a heat map: red is salient, blue is flat"));
-    connect(saliencyView_, &QRadioButton::toggled, this, [this](bool on) { Q_EMIT colouringChanged(on); });
+    connect(saliencyView_, &QRadioButton::toggled, this, [this](bool on) {
+        // The brush paints the heat map: leaving it ends the brush.
+        if (!on && brushButton_ != nullptr && brushButton_->isChecked()) brushButton_->setChecked(false);
+        Q_EMIT colouringChanged(on);
+    });
     auto* views = new QHBoxLayout;
     views->addWidget(new QLabel(tr("View:"), this));
     views->addWidget(segmentationView_);
@@ -110,6 +125,9 @@ PlanPanel::PlanPanel(QWidget* parent)
     auto* resultsLayout = new QVBoxLayout(results);
     resultsLayout->setContentsMargins(0, 0, 0, 0);
     resultsLayout->addLayout(views);
+    auto* brushBox = new QGroupBox(tr("Saliency brush (A.3.3)"), results);
+    buildBrushBox(brushBox);
+    resultsLayout->addWidget(brushBox);
     summary_->setWordWrap(true);
     summary_->setTextFormat(Qt::RichText);
     summary_->setTextInteractionFlags(Qt::TextSelectableByMouse);
@@ -162,27 +180,76 @@ PlanPanel::PlanPanel(QWidget* parent)
 
 QWidget* PlanPanel::editor(const std::string& name) const { return editors_.widget(name); }
 
-std::map<std::string, std::string> PlanPanel::values() const { return editors_.values(); }
+std::map<std::string, std::string> PlanPanel::values() const
+{
+    auto out = editors_.values();
+    if (const std::string a = axisText(); !a.empty()) out["axis"] = a;
+    if (const std::string f = saliencyFileEdit_->text().toStdString(); !f.empty()) out["saliency-file"] = f;
+    return out;
+}
 
 cam::PlanParams PlanPanel::params() const
 {
     cam::PlanParams p;
     editors_.forEach([&](const std::string& name, const std::string& text) { cam::setPlanParameter(p, name, text); });
+    p.userAxis = userAxis();
+    p.saliencyFile = saliencyFileEdit_->text().toStdString();
     return p;
 }
 
 bool PlanPanel::setValue(const std::string& name, const std::string& text)
 {
+    if (name == "axis") {
+        if (!text.empty()) parsePlanAxis(text);
+        showAxis(text, true);
+        return true;
+    }
+    if (name == "saliency-file") {
+        showSaliencyFile(text, true);
+        return true;
+    }
     return editors_.set(name, text, [](const std::string& n, const std::string& t) {
         cam::PlanParams check;
         cam::setPlanParameter(check, n, t); // throws UsageError naming the range
     });
 }
 
-void PlanPanel::resetToDefaults() { editors_.resetToDefaults(); }
+void PlanPanel::watch(ParamEdited onEdited)
+{
+    onEdited_ = std::move(onEdited);
+    axisShown_ = axisText();
+    saliencyShown_ = saliencyFileEdit_->text().toStdString();
+    editors_.watch([this](const std::vector<ParamChange>& changes) { report(changes); });
+}
+
+void PlanPanel::report(const std::vector<ParamChange>& changes)
+{
+    if (batch_ != nullptr) batch_->insert(batch_->end(), changes.begin(), changes.end());
+    else if (onEdited_) onEdited_(changes);
+}
+
+void PlanPanel::resetToDefaults()
+{
+    std::vector<ParamChange> changes;
+    batch_ = &changes;
+    editors_.resetToDefaults();
+    if (axisEdit_ != nullptr) showAxis("", true);
+    if (saliencyFileEdit_ != nullptr) showSaliencyFile("", true);
+    batch_ = nullptr;
+    if (!changes.empty() && onEdited_) onEdited_(changes);
+}
 
 bool PlanPanel::setQuietly(const std::string& name, const std::string& text)
 {
+    if (name == "axis") {
+        if (!text.empty()) parsePlanAxis(text);
+        showAxis(text, false);
+        return true;
+    }
+    if (name == "saliency-file") {
+        showSaliencyFile(text, false);
+        return true;
+    }
     if (editors_.widget(name) == nullptr) return false;
     cam::PlanParams check;
     cam::setPlanParameter(check, name, text);  // throws UsageError naming the range
@@ -207,6 +274,11 @@ void PlanPanel::clearOutcome()
     warningsArea_->hide();
     segmentationView_->setEnabled(false);
     saliencyView_->setEnabled(false);
+    if (brushButton_ != nullptr) {
+        brushButton_->setChecked(false);
+        brushButton_->setEnabled(false);
+        setBrushPainted(0, 0);
+    }
 }
 
 void PlanPanel::showOutcome(const PlanOutcome& outcome)
@@ -255,6 +327,256 @@ void PlanPanel::showOutcome(const PlanOutcome& outcome)
     }
     segmentationView_->setEnabled(true);
     saliencyView_->setEnabled(!outcome.segmentation.faceAttr.scalar.empty());
+    brushButton_->setEnabled(!outcome.segmentation.faceAttr.scalar.empty());
+    setBrushPainted(0, outcome.segmentation.faceCount());
+}
+
+// --- Rotation axis and saliency file by hand ---------------------------------------------
+
+core::Vec3 PlanPanel::parsePlanAxis(const std::string& text)
+{
+    core::Vec3 v;
+    std::size_t start = 0;
+    for (int i = 0; i < 3; ++i) {
+        const std::size_t comma = text.find(',', start);
+        if ((i < 2) != (comma != std::string::npos))
+            throw core::UsageError("axis: expected three numbers x,y,z, got '" + text + "'");
+        v[i] = core::parseNumber(text.substr(start, i < 2 ? comma - start : std::string::npos), "axis");
+        start = comma + 1;
+    }
+    if (!v.allFinite() || v.norm() == 0.0) throw core::UsageError("axis: '" + text + "' is not a direction (zero)");
+    return v.normalized();
+}
+
+std::string PlanPanel::axisText() const { return axisEdit_->text().trimmed().toStdString(); }
+
+std::optional<core::Vec3> PlanPanel::userAxis() const
+{
+    const std::string text = axisText();
+    if (text.empty()) return std::nullopt;
+    return parsePlanAxis(text);
+}
+
+StockPreview PlanPanel::stockPreview() const
+{
+    StockPreview p;
+    const cam::PlanParams defaults;
+    const auto real = [&](const char* name, double fallback) {
+        auto* spin = qobject_cast<QDoubleSpinBox*>(editors_.widget(name));
+        return spin != nullptr ? spin->value() : fallback;
+    };
+    p.stockDiameter = real("stock-diameter", defaults.prepare.stockDiameter);
+    p.stockLength = real("stock-length", defaults.prepare.stockLength);
+    p.modelHeight = real("model-height", defaults.prepare.modelHeight);
+    try {
+        p.axis = userAxis();
+    } catch (const core::Error&) {
+        p.axis.reset();  // a half-typed axis previews as the search
+    }
+    return p;
+}
+
+namespace {
+constexpr const char* axisPresets[] = {"", "1,0,0", "0,1,0", "0,0,1"};
+}
+
+void PlanPanel::buildAxisBox(QGroupBox* box)
+{
+    auto* rows = new QFormLayout(box);
+    rows->setFieldGrowthPolicy(QFormLayout::AllNonFixedFieldsGrow);
+    rows->setContentsMargins(6, 4, 6, 4);
+    rows->setVerticalSpacing(3);
+
+    auto* buttonsRow = new QHBoxLayout;
+    axisButtons_ = new QButtonGroup(box);
+    axisButtons_->setExclusive(true);
+    const char* names[] = {"axisSearch", "axisX", "axisY", "axisZ"};
+    const QString labels[] = {tr("Search"), QStringLiteral("X"), QStringLiteral("Y"), QStringLiteral("Z")};
+    const QString tips[] = {tr("Let the planner search the best rotation axis (A.3.2)"),
+                            tr("Turn the model about its own X axis"), tr("Turn the model about its own Y axis"),
+                            tr("Turn the model about its own Z axis")};
+    for (int i = 0; i < 4; ++i) {
+        auto* b = new QToolButton(box);
+        b->setText(labels[i]);
+        b->setObjectName(QString::fromLatin1(names[i]));
+        b->setToolTip(tips[i]);
+        b->setCheckable(true);
+        b->setAutoRaise(false);
+        axisButtons_->addButton(b, i);
+        buttonsRow->addWidget(b);
+    }
+    buttonsRow->addStretch(1);
+    connect(axisButtons_, &QButtonGroup::idClicked, this, [this](int id) {
+        if (id >= 0 && id < 4) showAxis(axisPresets[id], true);
+    });
+    rows->addRow(tr("Axis"), buttonsRow);
+
+    axisEdit_ = new QLineEdit(box);
+    axisEdit_->setObjectName(QStringLiteral("axis"));
+    axisEdit_->setPlaceholderText(tr("search (or x,y,z)"));
+    axisEdit_->setToolTip(tr("<b>axis</b>: the rotation axis x,y,z in the model's frame, instead of the search "
+                             "(A.3.2). Empty: search. Same as <tt>fresa plan --axis</tt>."));
+    connect(axisEdit_, &QLineEdit::editingFinished, this, [this] { showAxis(axisText(), true); });
+    rows->addRow(tr("Direction"), axisEdit_);
+
+    auto* fileRow = new QHBoxLayout;
+    saliencyFileEdit_ = new QLineEdit(box);
+    saliencyFileEdit_->setObjectName(QStringLiteral("saliency-file"));
+    saliencyFileEdit_->setPlaceholderText(tr("computed"));
+    saliencyFileEdit_->setToolTip(tr("<b>saliency-file</b>: per-face saliency (one value in [0, 1] per line) used "
+                                     "instead of the computed one; the saliency brush's Apply sets it. Same as "
+                                     "<tt>fresa plan --saliency-file</tt>."));
+    connect(saliencyFileEdit_, &QLineEdit::editingFinished, this,
+            [this] { showSaliencyFile(saliencyFileEdit_->text().trimmed().toStdString(), true); });
+    auto* clearFile = new QToolButton(box);
+    clearFile->setObjectName(QStringLiteral("saliencyFileClear"));
+    clearFile->setText(tr("Computed"));
+    clearFile->setToolTip(tr("Forget the file: the planner computes the saliency again"));
+    connect(clearFile, &QToolButton::clicked, this, [this] { showSaliencyFile("", true); });
+    fileRow->addWidget(saliencyFileEdit_, 1);
+    fileRow->addWidget(clearFile);
+    rows->addRow(tr("Saliency file"), fileRow);
+    showAxis("", false);
+}
+
+void PlanPanel::showAxis(const std::string& text, bool reportIt)
+{
+    const QString shown = QString::fromStdString(text);
+    if (axisEdit_->text() != shown) axisEdit_->setText(shown);
+    // The button of a preset; none for another direction.
+    int preset = -1;
+    for (int i = 0; i < 4; ++i)
+        if (text == axisPresets[i]) preset = i;
+    if (preset < 0 && !text.empty()) {
+        try {
+            const core::Vec3 a = parsePlanAxis(text);
+            for (int i = 0; i < 3; ++i)
+                if (a[i] == 1.0) preset = i + 1;
+        } catch (const core::Error&) {
+        }
+    }
+    if (preset >= 0) {
+        axisButtons_->button(preset)->setChecked(true);
+    } else {
+        axisButtons_->setExclusive(false);
+        for (QAbstractButton* b : axisButtons_->buttons()) b->setChecked(false);
+        axisButtons_->setExclusive(true);
+    }
+    // A text that does not parse is marked; params() refuses it with the reason.
+    QString error;
+    if (!text.empty()) {
+        try {
+            parsePlanAxis(text);
+        } catch (const core::Error& e) {
+            error = QString::fromStdString(e.what());
+        }
+    }
+    axisEdit_->setStyleSheet(error.isEmpty() ? QString() : QStringLiteral("QLineEdit { border: 1px solid #c0392b; }"));
+    axisEdit_->setStatusTip(error);
+    const bool changed = text != axisShown_;
+    if (changed && reportIt) report({ParamChange{"axis", axisShown_, text}});
+    axisShown_ = text;
+    if (changed) Q_EMIT stockPreviewChanged();
+}
+
+void PlanPanel::showSaliencyFile(const std::string& text, bool reportIt)
+{
+    const QString shown = QString::fromStdString(text);
+    if (saliencyFileEdit_->text() != shown) saliencyFileEdit_->setText(shown);
+    saliencyFileEdit_->setCursorPosition(0);
+    if (text != saliencyShown_ && reportIt) report({ParamChange{"saliency-file", saliencyShown_, text}});
+    saliencyShown_ = text;
+}
+
+// --- The saliency brush ----------------------------------------------------------------------
+
+void PlanPanel::buildBrushBox(QGroupBox* box)
+{
+    auto* layout = new QVBoxLayout(box);
+    layout->setContentsMargins(6, 4, 6, 4);
+    layout->setSpacing(3);
+    auto* row = new QHBoxLayout;
+    brushButton_ = new QPushButton(tr("Paint"), box);
+    brushButton_->setObjectName(QStringLiteral("brushButton"));
+    brushButton_->setCheckable(true);
+    brushButton_->setToolTip(tr("Paint important areas on the saliency view with the left mouse button (Shift: "
+                                "erase); painted faces get saliency 1. Right drag zooms, middle drag pans."));
+    brushRadius_ = new QDoubleSpinBox(box);
+    brushRadius_->setObjectName(QStringLiteral("brushRadius"));
+    brushRadius_->setRange(0.1, 100.0);
+    brushRadius_->setDecimals(1);
+    brushRadius_->setSingleStep(0.5);
+    brushRadius_->setValue(3.0);
+    brushRadius_->setSuffix(QStringLiteral(" mm"));
+    brushRadius_->setToolTip(tr("Brush radius, mm on the planned (scaled) model: faces whose centre is this close "
+                                "to the point under the mouse are painted"));
+    brushErase_ = new QCheckBox(tr("Erase"), box);
+    brushErase_->setObjectName(QStringLiteral("brushErase"));
+    brushErase_->setToolTip(tr("Erase instead of paint: faces go back to their computed saliency"));
+    row->addWidget(brushButton_);
+    row->addWidget(new QLabel(tr("Radius"), box));
+    row->addWidget(brushRadius_);
+    row->addWidget(brushErase_);
+    row->addStretch(1);
+    layout->addLayout(row);
+    auto* row2 = new QHBoxLayout;
+    brushApply_ = new QPushButton(tr("Apply and re-plan"), box);
+    brushApply_->setObjectName(QStringLiteral("brushApply"));
+    brushApply_->setToolTip(tr("Write the painted saliency to a file, use it (saliency-file) and plan again: the "
+                               "segmentation follows the painted areas (seed A.3.3, Fig. A.6d)"));
+    brushClear_ = new QPushButton(tr("Clear"), box);
+    brushClear_->setObjectName(QStringLiteral("brushClear"));
+    brushClear_->setToolTip(tr("Remove all the paint of this plan"));
+    brushStatus_ = new QLabel(box);
+    brushStatus_->setObjectName(QStringLiteral("brushStatus"));
+    brushStatus_->setWordWrap(true);
+    row2->addWidget(brushApply_);
+    row2->addWidget(brushClear_);
+    row2->addWidget(brushStatus_, 1);
+    layout->addLayout(row2);
+
+    connect(brushButton_, &QPushButton::toggled, this, [this](bool on) {
+        if (on && !saliencyView_->isChecked()) saliencyView_->setChecked(true);
+        Q_EMIT brushToggled(on);
+    });
+    connect(brushRadius_, qOverload<double>(&QDoubleSpinBox::valueChanged), this,
+            [this](double r) { Q_EMIT brushRadiusChanged(r); });
+    connect(brushErase_, &QCheckBox::toggled, this, [this](bool on) { Q_EMIT brushEraseToggled(on); });
+    connect(brushApply_, &QPushButton::clicked, this, [this] { Q_EMIT brushApplyRequested(); });
+    connect(brushClear_, &QPushButton::clicked, this, [this] { Q_EMIT brushClearRequested(); });
+    brushButton_->setEnabled(false);
+    setBrushPainted(0, 0);
+}
+
+bool PlanPanel::brushActive() const { return brushButton_->isChecked(); }
+double PlanPanel::brushRadius() const { return brushRadius_->value(); }
+bool PlanPanel::brushErasing() const { return brushErase_->isChecked(); }
+
+void PlanPanel::setBrushPainted(std::size_t painted, std::size_t faces)
+{
+    brushApply_->setEnabled(painted > 0);
+    brushClear_->setEnabled(painted > 0);
+    brushError_.clear();
+    if (faces == 0) brushStatus_->setText(tr("<small>Plan first.</small>"));
+    else if (painted == 0) brushStatus_->setText(tr("<small>Nothing painted.</small>"));
+    else
+        brushStatus_->setText(tr("<small>%1 of %2 faces painted</small>")
+                                  .arg(QString::fromStdString(count(painted)), QString::fromStdString(count(faces))));
+}
+
+std::filesystem::path PlanPanel::applySaliency(std::span<const double> values, const std::filesystem::path& dir)
+{
+    std::filesystem::path file;
+    try {
+        file = writeBrushSaliency(values, dir);
+    } catch (const core::Error& e) {
+        brushError_ = QString::fromStdString(e.what());
+        brushStatus_->setText(QStringLiteral("<small><font color='#c0392b'>%1</font></small>").arg(brushError_.toHtmlEscaped()));
+        return {};
+    }
+    showSaliencyFile(file.string(), true);
+    Q_EMIT planRequested();
+    return file;
 }
 
 } // namespace fresa::app

@@ -394,7 +394,7 @@ TEST(ToolpathsWorkspace, ScriptedScreenshotShowsTheSelectedSetupsToolpaths)
             if (std::abs(qRed(p) - f.r) + std::abs(qGreen(p) - f.g) + std::abs(qBlue(p) - f.b) < 24) ++finishing;
             if (qRed(p) > qGreen(p) + 40 && qGreen(p) > qBlue(p) + 30) ++orange;
         }
-    EXPECT_GT(finishing, 20);
+    EXPECT_GT(finishing, 8);  // a small chart in this view: a few dozen pixels, sampled every 2nd
     EXPECT_GT(orange, 500);
 
 }

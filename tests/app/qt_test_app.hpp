@@ -15,8 +15,11 @@ inline QApplication& qtTestApp()
     static char name[] = "fresa_app_tests";
     static char* argv[] = {name, nullptr};
     if (qEnvironmentVariableIsEmpty("QT_QPA_PLATFORM")) qputenv("QT_QPA_PLATFORM", QByteArray("offscreen"));
-    static QApplication instance(argc, argv);
-    return instance;
+    // Never destroyed: at exit, a static QApplication would tear down after VTK's and the
+    // GL driver's statics and crash in Qt's post routines (seen with the xcb platform and a
+    // VTK view in the process). The process ends right after the tests anyway.
+    static QApplication* instance = new QApplication(argc, argv);
+    return *instance;
 }
 
 } // namespace fresa::test
