@@ -980,12 +980,14 @@ void ModelView::Impl::updateVisibility()
 {
     const bool plan = showingPlan();
     const bool jobShown = showingJob();
+    const bool sim = showingSim();
+    // The model as read is the Model scene's: the simulation draws the part in the stock frame.
     for (Overlay& o : overlays) {
-        const bool show = hasModel && !plan && !jobShown && problemsVisible && o.count > 0;
+        const bool show = hasModel && !plan && !jobShown && !sim && problemsVisible && o.count > 0;
         o.actor->SetVisibility(show);
         o.legend->SetVisibility(show);
     }
-    model->SetVisibility(hasModel && !plan && !jobShown);
+    model->SetVisibility(hasModel && !plan && !jobShown && !sim);
     for (vtkActor* a : {planActor.Get(), axisActor.Get(), stockSurfaceActor.Get(), stockWireActor.Get()})
         a->SetVisibility(plan);
     for (vtkActor* a : {jobModelActor.Get(), pathActor.Get(), linkActor.Get(), rapidActor.Get(), jobStockActor.Get()})
@@ -993,7 +995,6 @@ void ModelView::Impl::updateVisibility()
     for (auto& t : jobLegend) t->SetVisibility(jobShown);
     jobTitle->SetVisibility(jobShown);
     toolActor->SetVisibility(toolShown && jobShown); // work coordinates: the toolpath scene's frame
-    const bool sim = showingSim();
     const bool part = sim && simLayer == SimulationLayer::Part;
     const bool playback = sim && simLayer == SimulationLayer::Playback;
     simPartActor->SetVisibility(part && hasSimPart);
