@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "gui/job_worker.hpp"
 
+#include "gui/staged_folder.hpp"
+
 #include "fresa/core/error.hpp"
 #include "fresa/core/hash.hpp"
 
@@ -64,31 +66,8 @@ core::Rgba operationColour(std::size_t index)
 
 void exportJobFolder(const JobOutcome& outcome, const std::filesystem::path& dir)
 {
-    namespace fs = std::filesystem;
-    const fs::path target = fs::absolute(dir).lexically_normal();
-    fs::path parent = target.parent_path();
-    std::error_code ec;
-    fs::create_directories(parent, ec);
-    if (ec) throw core::OutputError(parent, "cannot create the folder: " + ec.message());
-    // A fresh staging folder beside the target (same file system, so the moves are renames).
-    fs::path staging;
-    for (int attempt = 0;; ++attempt) {
-        // Built by appending: GCC 12 warns (-Wrestrict, a false positive) on "." + string.
-        std::string name(1, '.');
-        name.append(target.filename().string()).append(".export-").append(std::to_string(::getpid()));
-        name.append("-").append(std::to_string(attempt));
-        staging = parent / name;
-        if (fs::create_directory(staging, ec)) break;
-        if (ec || attempt > 100) throw core::OutputError(staging, "cannot create a temporary folder: " + ec.message());
-    }
-    struct Cleanup {
-        fs::path path;
-        ~Cleanup()
-        {
-            std::error_code ignored;
-            if (!path.empty()) fs::remove_all(path, ignored);
-        }
-    } cleanup{staging};
+    StagedFolder staged(dir, "export");
+    const std::filesystem::path& staging = staged.path();
 
     // The plan beside the job, as `fresa job MODEL -o DIR` leaves it (`fresa verify` reads
     // the model from it).
@@ -101,26 +80,8 @@ void exportJobFolder(const JobOutcome& outcome, const std::filesystem::path& dir
     const JobRequest& r = outcome.request;
     cam::writeJob(outcome.job, plan, r.params, r.dialect, r.machine, staging);
 
-    // Everything is written: move it into place, in one rename when the folder is new.
-    if (!fs::exists(target)) {
-        fs::rename(staging, target, ec);
-        if (!ec) {
-            cleanup.path.clear();
-            return;
-        }
-    }
-    fs::create_directories(target, ec);
-    if (ec) throw core::OutputError(target, "cannot create the folder: " + ec.message());
-    for (const fs::directory_entry& entry : fs::directory_iterator(staging)) {
-        const fs::path to = target / entry.path().filename();
-        if (entry.is_directory()) {
-            // rename() cannot replace a non-empty folder: take the old one out of the way.
-            if (fs::exists(to)) fs::remove_all(to, ec);
-            if (ec) throw core::OutputError(to, "cannot replace the folder: " + ec.message());
-        }
-        fs::rename(entry.path(), to, ec);
-        if (ec) throw core::OutputError(to, "cannot move the exported file into place: " + ec.message());
-    }
+    // Everything is written: move it into place (other files in the folder stay).
+    staged.commit(StagedFolder::Existing::Merge);
 }
 
 } // namespace fresa::app

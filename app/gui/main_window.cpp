@@ -12,6 +12,7 @@
 #include "gui/progress_widget.hpp"
 #include "gui/saliency_brush.hpp"
 #include "gui/simulate_panel.hpp"
+#include "gui/staged_folder.hpp"
 #include "gui/text_format.hpp"
 
 #include <QAction>
@@ -1065,20 +1066,8 @@ void MainWindow::writeProjectResults(Project& project, const std::filesystem::pa
     if (!plan_) return;
     // Staged beside the target, then swapped in with renames: an interrupted save leaves
     // the previous results (and the previous project file) as they were.
-    fs::path staging = results;
-    staging += ".saving-" + std::to_string(::getpid());
-    std::error_code ec;
-    fs::remove_all(staging, ec);
-    fs::create_directories(staging, ec);
-    if (ec) throw core::OutputError(staging, "cannot create the folder: " + ec.message());
-    struct Cleanup {
-        fs::path path;
-        ~Cleanup()
-        {
-            std::error_code ignored;
-            if (!path.empty()) fs::remove_all(path, ignored);
-        }
-    } cleanup{staging};
+    StagedFolder staged(results, "saving");
+    const fs::path& staging = staged.path();
     project.resultPlanParameters = cam::planParameterValues(plan_->params);
     project.planFingerprint = planFingerprint(*plan_);
     if (job_) {
@@ -1096,21 +1085,7 @@ void MainWindow::writeProjectResults(Project& project, const std::filesystem::pa
         }
         cam::writePlan(plan_->plan, plan_->params, cam::PlanSource{path, sha}, staging / "plan");
     }
-    fs::path old = results;
-    old += ".old-" + std::to_string(::getpid());
-    fs::remove_all(old, ec);
-    if (fs::exists(results)) {
-        fs::rename(results, old, ec);
-        if (ec) throw core::OutputError(results, "cannot replace the previous results: " + ec.message());
-    }
-    fs::rename(staging, results, ec);
-    if (ec) {
-        std::error_code ignored;
-        fs::rename(old, results, ignored);  // put the previous results back
-        throw core::OutputError(results, "cannot move the results into place: " + ec.message());
-    }
-    cleanup.path.clear();
-    fs::remove_all(old, ec);
+    staged.commit(StagedFolder::Existing::Replace);
 }
 
 QString MainWindow::saveProject(const QString& path)

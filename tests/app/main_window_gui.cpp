@@ -6,6 +6,7 @@
 #include "gui/plan_panel.hpp"
 
 #include "test_support.hpp"
+#include "window_test_app.hpp"
 
 #include <QApplication>
 #include <QElapsedTimer>
@@ -18,30 +19,9 @@
 namespace fresa::app {
 namespace {
 
-QApplication& app()
-{
-    static int argc = 1;
-    static char name[] = "fresa_gui_workflow_tests";
-    static char* argv[] = {name, nullptr};
-    static QApplication* instance = []() -> QApplication* {
-        // One QApplication per process: the other test file of this binary may have made it.
-        if (auto* existing = qobject_cast<QApplication*>(QCoreApplication::instance())) return existing;
-        // The window finds the machine profiles and tools of the source tree.
-        if (qEnvironmentVariableIsEmpty("FRESA_RESOURCES"))
-            qputenv("FRESA_RESOURCES", QByteArray::fromStdString((test::sourceDir() / "resources").string()));
-        ModelView::installDefaultSurfaceFormat();  // before the QApplication (VTK's GL 3.2 core)
-        return new QApplication(argc, argv);
-    }();
-    return *instance;
-}
+QApplication& app() { return test::windowTestApp(); }
 
-bool waitUntil(const std::function<bool()>& done, int timeoutMs = 120000)
-{
-    QElapsedTimer timer;
-    timer.start();
-    while (!done() && timer.elapsed() < timeoutMs) QCoreApplication::processEvents(QEventLoop::WaitForMoreEvents, 50);
-    return done();
-}
+using test::waitUntil;
 
 void settle(int ms)
 {

@@ -13,6 +13,7 @@
 #include "fresa/core/hash.hpp"
 
 #include "test_support.hpp"
+#include "window_test_app.hpp"
 
 #include <QApplication>
 #include <QDoubleSpinBox>
@@ -29,30 +30,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-QApplication& app()
-{
-    static int argc = 1;
-    static char name[] = "fresa_gui_workflow_tests";
-    static char* argv[] = {name, nullptr};
-    static QApplication* instance = []() -> QApplication* {
-        // One QApplication per process: the other test file of this binary may have made it.
-        if (auto* existing = qobject_cast<QApplication*>(QCoreApplication::instance())) return existing;
-        // The window finds the machine profiles and tools of the source tree.
-        if (qEnvironmentVariableIsEmpty("FRESA_RESOURCES"))
-            qputenv("FRESA_RESOURCES", QByteArray::fromStdString((test::sourceDir() / "resources").string()));
-        ModelView::installDefaultSurfaceFormat();
-        return new QApplication(argc, argv);
-    }();
-    return *instance;
-}
+QApplication& app() { return test::windowTestApp(); }
 
-bool waitUntil(const std::function<bool()>& done, int timeoutMs = 240000)
-{
-    QElapsedTimer timer;
-    timer.start();
-    while (!done() && timer.elapsed() < timeoutMs) QCoreApplication::processEvents(QEventLoop::WaitForMoreEvents, 50);
-    return done();
-}
+using test::waitUntil;
 
 fs::path demoModel() { return test::sourceDir() / "resources" / "demo" / "figurine.stl"; }
 

@@ -16,6 +16,7 @@
 #include "fresa/machine/sim_server.hpp"
 
 #include "test_support.hpp"
+#include "window_test_app.hpp"
 
 #include <QApplication>
 #include <QDir>
@@ -31,28 +32,9 @@ namespace {
 namespace fs = std::filesystem;
 namespace m = fresa::machine;
 
-QApplication& app()
-{
-    static int argc = 1;
-    static char name[] = "fresa_gui_workflow_tests";
-    static char* argv[] = {name, nullptr};
-    static QApplication* instance = []() -> QApplication* {
-        if (auto* existing = qobject_cast<QApplication*>(QCoreApplication::instance())) return existing;
-        if (qEnvironmentVariableIsEmpty("FRESA_RESOURCES"))
-            qputenv("FRESA_RESOURCES", QByteArray::fromStdString((test::sourceDir() / "resources").string()));
-        ModelView::installDefaultSurfaceFormat();
-        return new QApplication(argc, argv);
-    }();
-    return *instance;
-}
+QApplication& app() { return test::windowTestApp(); }
 
-bool waitUntil(const std::function<bool()>& done, int timeoutMs = 300000)
-{
-    QElapsedTimer timer;
-    timer.start();
-    while (!done() && timer.elapsed() < timeoutMs) QCoreApplication::processEvents(QEventLoop::AllEvents, 20);
-    return done();
-}
+using test::waitUntil;
 
 std::string slurp(const fs::path& p)
 {
