@@ -58,9 +58,13 @@ add_test(NAME app.gui.toolpaths_screenshot
   COMMAND ${xvfb} $<TARGET_FILE:fresa_app_tests> --gtest_filter=ToolpathsWorkspace.ScriptedScreenshot*)
 add_test(NAME app.gui.simulate_screenshot
   COMMAND ${xvfb} $<TARGET_FILE:fresa_app_tests> --gtest_filter=SimulatePanel.Screenshot*)
+add_test(NAME app.gui.model_workspace_screenshots
+  COMMAND ${xvfb} $<TARGET_FILE:fresa_app_tests>
+          --gtest_filter=ModelWorkspace.Screenshot*:SaliencyBrush.PaintingThroughTheView*)
 set_tests_properties(app.gui.screenshot_kitten app.gui.highlights_holes app.gui.unreadable_file
                      app.gui.screenshot_demo app.gui.plan_moai app.gui.plan_workflow
-                     app.gui.toolpaths_screenshot app.gui.simulate_screenshot PROPERTIES
+                     app.gui.toolpaths_screenshot app.gui.simulate_screenshot
+                     app.gui.model_workspace_screenshots PROPERTIES
   SKIP_RETURN_CODE 77
   TIMEOUT 180
   # Mesa's llvmpipe under Xvfb: software GL 4.5 core, enough for VTK's 3.2 core profile.
