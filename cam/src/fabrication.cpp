@@ -8,6 +8,8 @@
 // rounded to double, once per mesh, when converted to the setup frames.
 #include "fresa/cam/fabrication.hpp"
 
+#include "fresa/cam/conflict_order.hpp"
+
 #include "fresa/cam/visibility.hpp"
 #include "fresa/core/error.hpp"
 #include "fresa/core/io.hpp"
@@ -643,30 +645,7 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
         progress.report(0.25 * double(a + 1) / double(n), "fabrication order");
     }
     // Greedy order (eq. A.9); ties: the largest sum of M(d, c) (seed A.3.5), then the index.
-    std::vector<std::size_t> order;
-    {
-        std::vector<char> taken(n, 0);
-        for (std::size_t it = 0; it < n; ++it) {
-            std::size_t best = n;
-            double bestCost = kInf, bestGain = -kInf;
-            for (std::size_t a = 0; a < n; ++a) {
-                if (taken[a]) continue;
-                double cost = 0, gain = 0;
-                for (std::size_t d = 0; d < n; ++d)
-                    if (!taken[d]) {
-                        cost += M[a][d];
-                        gain += M[d][a];
-                    }
-                if (cost < bestCost - 1e-9 || (std::abs(cost - bestCost) <= 1e-9 && gain > bestGain + 1e-9)) {
-                    best = a;
-                    bestCost = cost;
-                    bestGain = gain;
-                }
-            }
-            taken[best] = 1;
-            order.push_back(best);
-        }
-    }
+    const std::vector<std::size_t> order = greedyConflictOrder(M);
     Fabrication fab;
     fab.conflict.assign(n, std::vector<double>(n, 0.0));
     for (std::size_t i = 0; i < n; ++i)

@@ -2,6 +2,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "fresa/cam/job.hpp"
 
+#include "fresa/cam/conflict_order.hpp"
+
 #include "fresa/cam/dexel_stock.hpp"
 #include "fresa/cam/drop_cutter.hpp"
 #include "fresa/cam/visibility.hpp"
@@ -850,28 +852,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
                 M[c][d] = sum;
             }
         });
-        std::vector<char> done(n, 0);
-        for (std::size_t it = 0; it < n; ++it) {
-            std::size_t best = n;
-            double bestCost = kInf, bestGain = -kInf;
-            for (std::size_t c = 0; c < n; ++c) {
-                if (done[c]) continue;
-                double cost = 0, gain = 0;
-                for (std::size_t d = 0; d < n; ++d)
-                    if (!done[d]) {
-                        cost += M[c][d];
-                        gain += M[d][c];
-                    }
-                // eq. A.9; ties: the largest area that stops conflicting (sum of M(d, c)).
-                if (cost < bestCost - 1e-9 || (std::abs(cost - bestCost) <= 1e-9 && gain > bestGain + 1e-9)) {
-                    best = c;
-                    bestCost = cost;
-                    bestGain = gain;
-                }
-            }
-            done[best] = 1;
-            order.push_back(best);
-        }
+        order = greedyConflictOrder(M);
     }
     progress.report(0.08, "job order");
 
