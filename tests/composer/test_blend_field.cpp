@@ -1,5 +1,6 @@
 // Tests of composer::BlendField (seed 4.2.3: signed fields, select-value fields, blending, isosurface) on tubes and cylinders.
 // SPDX-License-Identifier: GPL-3.0-or-later
+#include "blend_input_support.hpp"
 #include "fresa/composer/blend_field.hpp"
 #include "fresa/core/error.hpp"
 
@@ -38,15 +39,7 @@ BlendInput tube(double r, Select s)
     auto v = [](int ring, int k) { return static_cast<core::Index>(ring * kSegments + (k % kSegments)); };
     for (int b = 0; b + 1 < kRings; ++b)
         for (int k = 0; k < kSegments; ++k) in.mesh.addQuad(v(b, k), v(b, k + 1), v(b + 1, k + 1), v(b + 1, k));
-    for (const auto& p : in.mesh.vertices) in.select.push_back(s(p.z()));
-    for (std::size_t f = 0; f < in.mesh.faceCount(); ++f) {
-        double mean = 0;
-        for (core::Index i : in.mesh.face(f)) mean += in.select[i];
-        mean /= double(in.mesh.faceSize(f));
-        in.faceClass.push_back(mean >= 1 - 1e-12 ? FaceClass::Preserved
-                               : mean <= 1e-12  ? FaceClass::Discarded
-                                                : FaceClass::Blended);
-    }
+    composer_test::selectByHeight(in, s);
     return in;
 }
 

@@ -1,5 +1,6 @@
 // Tests of composer's boundary stitching (seed 4.2.4): chains, eq. 4.8, a known cylinder case and the two-tube replace.
 // SPDX-License-Identifier: GPL-3.0-or-later
+#include "blend_input_support.hpp"
 #include "fresa/composer/stitch.hpp"
 #include "fresa/core/error.hpp"
 
@@ -110,15 +111,7 @@ template <class Select> BlendInput tube(double r, Select s, int rings = kRings, 
         const core::Index c = in.mesh.addVertex({0, 0, 0});
         for (int k = 0; k < kSegments; ++k) in.mesh.addTriangle(c, v(0, k + 1), v(0, k));
     }
-    for (const auto& p : in.mesh.vertices) in.select.push_back(s(p.z()));
-    for (std::size_t f = 0; f < in.mesh.faceCount(); ++f) {
-        double mean = 0;
-        for (core::Index i : in.mesh.face(f)) mean += in.select[i];
-        mean /= double(in.mesh.faceSize(f));
-        in.faceClass.push_back(mean >= 1 - 1e-12 ? FaceClass::Preserved
-                               : mean <= 1e-12   ? FaceClass::Discarded
-                                                 : FaceClass::Blended);
-    }
+    composer_test::selectByHeight(in, s);
     return in;
 }
 

@@ -1,5 +1,6 @@
 // Tests of composer::transferSkinWeights (seed 4.2.6, eqs. 4.13–4.14) on rigged tubes and a small skeleton.
 // SPDX-License-Identifier: GPL-3.0-or-later
+#include "blend_input_support.hpp"
 #include "fresa/composer/weight_transfer.hpp"
 #include "fresa/core/error.hpp"
 
@@ -105,15 +106,7 @@ BlendInput blendInput(const Character& c, Select s)
 {
     BlendInput in;
     in.mesh = c.mesh;
-    for (const auto& p : in.mesh.vertices) in.select.push_back(s(p.z()));
-    for (std::size_t f = 0; f < in.mesh.faceCount(); ++f) {
-        double mean = 0;
-        for (core::Index i : in.mesh.face(f)) mean += in.select[i];
-        mean /= double(in.mesh.faceSize(f));
-        in.faceClass.push_back(mean >= 1 - 1e-12 ? FaceClass::Preserved
-                               : mean <= 1e-12  ? FaceClass::Discarded
-                                                : FaceClass::Blended);
-    }
+    composer_test::selectByHeight(in, s);
     return in;
 }
 
