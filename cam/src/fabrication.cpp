@@ -694,6 +694,19 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
     };
 
     std::vector<std::uint32_t> laterFaces;
+    // Per setup: its frame, the area of the charts still to mill that it reaches, the
+    // boolean with its embedded shape, and the setup into the sequence.
+    auto addSetup = [&](FabricationSetup fs, const SetupPlan& s, const HeightField& hf, double zLow, double zHigh) {
+        fs.rotation = s.rot;
+        fs.offset = s.off;
+        laterFaces.clear();
+        for (std::size_t f = 0; f < F; ++f)
+            if (!done[static_cast<std::size_t>(plan.faceChart[f])]) laterFaces.push_back(static_cast<std::uint32_t>(f));
+        fs.conflictArea = reachedArea(c, s, hf, laterFaces, &reachedMark);
+        fab.wrongDirectionArea += fs.conflictArea;
+        intersectStep(fs.name, shapeMesh(hf, zLow, zHigh), s.rot, s.off, fs);
+        fab.setups.push_back(std::move(fs));
+    };
     for (std::size_t i = 0; i < n; ++i) {
         const SetupPlan& s = sides[order[i]];
         for (int ci : s.chartIndex) done[static_cast<std::size_t>(ci)] = 1;
@@ -705,15 +718,7 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
         std::snprintf(buf, sizeof buf, "side-a%03d", static_cast<int>(std::lround(s.aDeg)) % 360);
         fs.name = buf;
         fs.charts = chartIds(s.chartIndex);
-        fs.rotation = s.rot;
-        fs.offset = s.off;
-        laterFaces.clear();
-        for (std::size_t f = 0; f < F; ++f)
-            if (!done[static_cast<std::size_t>(plan.faceChart[f])]) laterFaces.push_back(static_cast<std::uint32_t>(f));
-        fs.conflictArea = reachedArea(c, s, hf, laterFaces, &reachedMark);
-        fab.wrongDirectionArea += fs.conflictArea;
-        intersectStep(fs.name, shapeMesh(hf, sideLow, sideHigh), s.rot, s.off, fs);
-        fab.setups.push_back(std::move(fs));
+        addSetup(std::move(fs), s, hf, sideLow, sideHigh);
         progress.report(0.25 + 0.55 * double(i + 1) / double(n), "fabrication side");
     }
 
@@ -752,15 +757,7 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
             fs.kind = s.kind;
             fs.name = topEnd ? "end-top" : "end-bottom";
             fs.charts = chartIds(s.chartIndex);
-            fs.rotation = s.rot;
-            fs.offset = s.off;
-            laterFaces.clear();
-            for (std::size_t f = 0; f < F; ++f)
-                if (!done[static_cast<std::size_t>(plan.faceChart[f])]) laterFaces.push_back(static_cast<std::uint32_t>(f));
-            fs.conflictArea = reachedArea(c, s, hf, laterFaces, &reachedMark);
-            fab.wrongDirectionArea += fs.conflictArea;
-            intersectStep(fs.name, shapeMesh(hf, hi.zLow, hi.zHigh), s.rot, s.off, fs);
-            fab.setups.push_back(std::move(fs));
+            addSetup(std::move(fs), s, hf, hi.zLow, hi.zHigh);
             progress.report(0.8 + 0.1 * (e + 1), "fabrication ends");
         }
     }
