@@ -110,7 +110,8 @@ std::string projectJson(const Project& project, const fs::path& projectFile)
     j["format"] = formatName;
     j["version"] = projectVersion;
     j["model"] = {{"path", project.model.empty() ? std::string() : portablePath(project.model, base)},
-                  {"sha256", project.modelSha256}};
+                  {"sha256", project.modelSha256},
+                  {"units", project.units}};
     j["plan"] = {{"parameters", parameters(project.planParameters)}};
     j["toolpaths"] = {{"machine", project.machine}, {"post", project.post}, {"parameters", parameters(project.jobParameters)}};
     j["workspace"] = project.workspace;
@@ -122,7 +123,9 @@ std::string projectJson(const Project& project, const fs::path& projectFile)
                     {"post", project.resultPost},
                     {"job_parameters", parameters(project.resultJobParameters)},
                     {"plan_fingerprint", project.planFingerprint},
-                    {"job_fingerprint", project.jobFingerprint}};
+                    {"job_fingerprint", project.jobFingerprint},
+                    {"verify", project.hasVerify},
+                    {"verify_fingerprint", project.verifyFingerprint}};
     return j.dump(2) + "\n";
 }
 
@@ -156,6 +159,14 @@ Project parseProject(const std::string& text, const fs::path& projectFile)
     p.model = (base / fs::path(modelPath)).lexically_normal();
     if (fs::path(modelPath).is_absolute()) p.model = fs::path(modelPath).lexically_normal();
     p.modelSha256 = r.text(model, "sha256", "model.", false);
+    p.units = r.text(model, "units", "model.", false);
+    if (!p.units.empty()) {
+        bool known = false;
+        for (const core::Unit u : {core::Unit::Micron, core::Unit::Millimetre, core::Unit::Centimetre, core::Unit::Metre,
+                                   core::Unit::Inch, core::Unit::Foot})
+            known = known || p.units == core::unitName(u);
+        if (!known) r.fail("field \"model.units\" is not a unit (mm, cm, m, inch, micron, foot): \"" + p.units + "\"");
+    }
     if (const auto plan = j.find("plan"); plan != j.end()) {
         if (!plan->is_object()) r.fail("field \"plan\" must be an object");
         p.planParameters = r.values(*plan, "parameters", "plan.");
@@ -177,6 +188,9 @@ Project parseProject(const std::string& text, const fs::path& projectFile)
         p.resultJobParameters = r.values(*results, "job_parameters", "results.");
         p.planFingerprint = r.text(*results, "plan_fingerprint", "results.", false);
         p.jobFingerprint = r.text(*results, "job_fingerprint", "results.", false);
+        p.hasVerify = r.flag(*results, "verify", "results.");
+        p.verifyFingerprint = r.text(*results, "verify_fingerprint", "results.", false);
+        if (p.hasVerify && !p.hasJob) r.fail("field \"results.verify\" is true but \"results.job\" is not: a verification needs its job");
         if (p.hasJob && !p.hasPlan) r.fail("field \"results.job\" is true but \"results.plan\" is not: a job needs its plan");
     }
     return p;

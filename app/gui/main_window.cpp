@@ -208,6 +208,10 @@ MainWindow::MainWindow(bool interactive, QWidget* parent)
     connect(simulatePanel_, &SimulatePanel::verifyFailed, this, [simulationError](const QString& message) {
         simulationError(tr("Verification failed"), message);
     });
+    connect(simulatePanel_, &SimulatePanel::verified, this, [this] {  // a new result to save
+        resultsChanged_ = true;
+        updateModified();
+    });
     // Every parameter change is an undo step (merged while one value is typed or stepped).
     planPanel_->watch([this](const std::vector<ParamChange>& changes) { pushEdit(planPanelId, changes); });
     jobPanel_->watch([this](const std::vector<ParamChange>& changes) { pushEdit(jobPanelId, changes); });
@@ -462,6 +466,15 @@ void MainWindow::onLoaded(const std::shared_ptr<LoadedModel>& model)
     updateModified();
     if (interactive_ && !restore_) addRecent(model->path);
     Q_EMIT modelShown(model->path);
+    if (restore_ && !restore_->project.units.empty()) {
+        // The units the user chose for a file without any (rescales the mesh as read).
+        bool applied = false;
+        for (const core::Unit u : {core::Unit::Millimetre, core::Unit::Centimetre, core::Unit::Metre, core::Unit::Inch})
+            if (restore_->project.units == core::unitName(u)) applied = panel_->chooseUnit(u) || panel_->chosenUnit() == u;
+        if (!applied)
+            restore_->notes << tr("the saved units '%1' cannot be chosen for this model; it is shown as read")
+                                   .arg(QString::fromStdString(restore_->project.units));
+    }
     if (restore_) continueRestore();
 }
 
@@ -704,11 +717,13 @@ void MainWindow::onJobFinished(const std::shared_ptr<JobOutcome>& outcome)
     updateModified();
     Q_EMIT jobShown();
     if (restore_) {
-        if (!restore_->project.jobFingerprint.empty() && jobFingerprint(*outcome) != restore_->project.jobFingerprint) {
+        const bool jobSame = restore_->project.jobFingerprint.empty() || jobFingerprint(*outcome) == restore_->project.jobFingerprint;
+        if (!jobSame) {
             restore_->same = false;
             restore_->notes << tr("the recomputed toolpaths differ from the saved ones (another Fresa version, machine "
                                   "profile or tool library?)");
         }
+        if (restore_->project.hasVerify) restoreVerification(jobSame);
         finishRestore();
     }
 }
@@ -916,6 +931,10 @@ void MainWindow::applyUnits(double fileToMillimetres)
     view_->setStockPreview(planPanel_->stockPreview());
     panel_->setReport(name, scaled->report, scaled->seconds);
     statusBar()->showMessage(tr("%1 read as %2 mm per file unit").arg(name).arg(fileToMillimetres), 8000);
+    if (!restore_) {  // the choice is saved with the project
+        resultsChanged_ = true;
+        updateModified();
+    }
 }
 
 void MainWindow::workspaceShown(Workspace workspace)
@@ -1031,6 +1050,29 @@ void MainWindow::continueRestore()
     startPlanWith(params, tr("Restoring the plan of %1").arg(QFileInfo(r.file).fileName()));
 }
 
+void MainWindow::restoreVerification(bool jobSame)
+{
+    Restore& r = *restore_;
+    if (!jobSame) {
+        // Toolpaths that differ from the saved ones were not what the saved verification cut.
+        r.notes << tr("the saved verification is of the toolpaths as they were saved; it was not loaded (verify again "
+                      "in the Simulate workspace)");
+        return;
+    }
+    const std::filesystem::path dir = projectResultsDir(r.file.toStdString()) / "verify";
+    try {
+        cam::VerifyReport report = cam::readVerifyReport(dir);
+        if (!r.project.verifyFingerprint.empty() && core::sha256File(dir / "verify.json") != r.project.verifyFingerprint) {
+            r.same = false;
+            r.notes << tr("the saved verification (verify/verify.json) was changed after saving; it is shown as it is now");
+        }
+        simulatePanel_->restoreVerification(std::move(report));
+    } catch (const core::Error& e) {
+        r.same = false;
+        r.notes << tr("the saved verification could not be read: %1").arg(QString::fromStdString(e.what()));
+    }
+}
+
 void MainWindow::finishRestore(const QString& failure)
 {
     if (!restore_) return;
@@ -1063,6 +1105,8 @@ void MainWindow::writeProjectResults(Project& project, const std::filesystem::pa
     const fs::path results = projectResultsDir(file);
     project.hasPlan = plan_ != nullptr;
     project.hasJob = job_ != nullptr;
+    project.hasVerify = false;
+    project.verifyFingerprint.clear();
     if (!plan_) return;
     // Staged beside the target, then swapped in with renames: an interrupted save leaves
     // the previous results (and the previous project file) as they were.
@@ -1076,6 +1120,13 @@ void MainWindow::writeProjectResults(Project& project, const std::filesystem::pa
         project.resultPost = std::string(gcode::dialectName(job_->request.dialect));
         project.resultJobParameters = cam::jobParameterValues(job_->request.params);
         project.jobFingerprint = jobFingerprint(*job_);
+        // The verification of this job, as `fresa verify JOB -o` writes it.
+        if (const auto verification = simulatePanel_->verification(); verification && verification->input) {
+            const fs::path verifyDir = staging / "verify";
+            cam::writeVerifyReport(verification->input->input, verification->params, verification->result, verifyDir);
+            project.hasVerify = true;
+            project.verifyFingerprint = core::sha256File(verifyDir / "verify.json");
+        }
     } else {
         const std::string path = model_->path.toStdString();
         std::string sha;
@@ -1107,6 +1158,7 @@ QString MainWindow::saveProject(const QString& path)
                 project.modelSha256 = core::sha256File(project.model);
             } catch (const core::Error&) {
             }
+            if (panel_->chosenUnit() != core::Unit::Unknown) project.units = core::unitName(panel_->chosenUnit());
             project.planParameters = planPanel_->values();
             project.jobParameters = jobPanel_->values();
             project.machine = jobPanel_->machineName();

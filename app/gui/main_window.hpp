@@ -48,12 +48,14 @@ public:
     void openFile(const QString& path);
     /// Opens a project (cli/project.hpp): its parameters go into the panels at once (not
     /// into the undo history), its model loads, then its plan and toolpaths are recomputed
-    /// from the parameters they were made with and checked against the saved fingerprints.
+    /// from the parameters they were made with and checked against the saved fingerprints;
+    /// a saved verification of that same job is read back into the Simulate workspace.
     /// Emits projectRestored when all of that is done, or openFailed (nothing changes) when
     /// the file cannot be read.
     void openProject(const QString& path);
-    /// Saves the project to `path` (.fresa): parameters, the model reference, the workspace,
-    /// and the plan and job folders beside it (<path>.d), all or nothing. Returns "" or the
+    /// Saves the project to `path` (.fresa): parameters, the model reference and its units
+    /// choice, the workspace, and the plan, job and verification folders beside it
+    /// (<path>.d), all or nothing. Returns "" or the
     /// error (also shown in a dialog when interactive). The undo history becomes clean.
     QString saveProject(const QString& path);
     /// The project file on screen ("" before the first save or open).
@@ -86,6 +88,9 @@ public:
     JobPanel* jobPanel() const { return jobPanel_; }
     MachinePanel* machinePanel() const { return machinePanel_; }
     SimulatePanel* simulatePanel() const { return simulatePanel_; }
+    CheckPanel* checkPanel() const { return panel_; }
+    /// The model on screen (after a units choice, rescaled), or null.
+    std::shared_ptr<const LoadedModel> model() const { return model_; }
     /// Makes the toolpaths of the plan on screen with the Toolpaths panel's parameters,
     /// machine and post, in the background; without a plan, plans first with the Plan
     /// panel's parameters (planShown, then the job). Does nothing without a model, while
@@ -152,6 +157,9 @@ private:
                         const std::map<std::string, std::string>* jobValues);
     void continueRestore();
     void finishRestore(const QString& failure = {});
+    /// Reads the project's verify/ into the Simulate panel when the recomputed job is the
+    /// saved one (`jobSame`); otherwise, or when it cannot be read, a note says why.
+    void restoreVerification(bool jobSame);
     void writeProjectResults(Project& project, const std::filesystem::path& file);
     void workspaceShown(Workspace workspace);
     void applyUnits(double fileToMillimetres);

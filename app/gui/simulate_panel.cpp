@@ -314,6 +314,7 @@ void SimulatePanel::clearJob()
     prepareProgress_.reset();
     verifyProgress_.reset();
     pendingVerify_ = false;
+    pendingRestore_.reset();
     playback_.stop();
     ++jobId_;
     job_.reset();
@@ -364,6 +365,7 @@ void SimulatePanel::onPrepared(const std::shared_ptr<SimulationInput>& input)
     setLayer(showPlayback_->isChecked());
     updateState();
     Q_EMIT prepared();
+    if (pendingRestore_) applyRestored();
     if (pendingVerify_) {
         pendingVerify_ = false;
         startVerify();
@@ -425,7 +427,46 @@ void SimulatePanel::onVerified(const std::shared_ptr<VerifyOutcome>& outcome)
         updateState();
         return;
     }
-    outcome_ = outcome;
+    showVerification(outcome, tr("Verified in %1 s").arg(QString::fromStdString(fixed(outcome->seconds, 1))));
+    Q_EMIT verified();
+}
+
+bool SimulatePanel::restoreVerification(cam::VerifyReport report)
+{
+    if (!job_) return false;
+    pendingRestore_ = std::move(report);
+    if (input_) applyRestored();
+    return true;
+}
+
+void SimulatePanel::applyRestored()
+{
+    cam::VerifyReport report = std::move(*pendingRestore_);
+    pendingRestore_.reset();
+    // The editors show the parameters the verification ran with.
+    for (const auto& [name, value] : cam::verifyParamTable().values(report.params)) {
+        try {
+            setValue(name, value);
+        } catch (const core::Error&) {
+            // A value this panel's editor cannot show (readVerifyReport checked the range).
+        }
+    }
+    auto outcome = std::make_shared<VerifyOutcome>();
+    outcome->input = input_;
+    outcome->params = report.params;
+    outcome->result = std::move(report.result);
+    const core::Mesh& model = input_->input.model;
+    if (outcome->result.deviation.size() == model.vertexCount())
+        outcome->partDeviation = transferDeviation(model, outcome->result.deviation, outcome->result.simulated);
+    else
+        outcome->partDeviation.assign(outcome->result.simulated.vertexCount(), 0.0);
+    showVerification(std::move(outcome), tr("Verification read from the project (not run again)"));
+    Q_EMIT verificationRestored();
+}
+
+void SimulatePanel::showVerification(std::shared_ptr<const VerifyOutcome> outcome, const QString& status)
+{
+    outcome_ = std::move(outcome);
     const cam::VerifyResult& r = outcome_->result;
     view_->setSimulatedPart(r.simulated, outcome_->partDeviation, outcome_->params.tolerance);
     view_->hideFindingMarker();
@@ -443,11 +484,10 @@ void SimulatePanel::onVerified(const std::shared_ptr<VerifyOutcome>& outcome)
         }
         for (int c = 0; c < 3; ++c) findings_->resizeColumnToContents(c);
     }
-    status_->setText(tr("Verified in %1 s").arg(QString::fromStdString(fixed(outcome_->seconds, 1))));
+    status_->setText(status);
     showPart_->setChecked(true);  // setLayer(false) through the toggle
     setLayer(false);
     updateState();
-    Q_EMIT verified();
 }
 
 void SimulatePanel::showSummary()

@@ -21,6 +21,7 @@
 
 #include <cstddef>
 #include <memory>
+#include <optional>
 #include <string>
 
 class QComboBox;
@@ -61,6 +62,14 @@ public:
     std::shared_ptr<QtProgress> verify();
     /// Cancels the preparation and the verification (Cancel button); verifyCancelled follows.
     void cancel();
+    /// Shows a verification read back from a folder (cam::readVerifyReport: a project's
+    /// verify/) for the job on screen, as if it had just been run: its parameters in the
+    /// editors, the summary, the findings and the deviation map (when `report` carries one
+    /// value per vertex of the job's model; else the part is grey). While the job is still
+    /// being prepared it is shown as soon as it is; a later setJob or clearJob drops it.
+    /// verificationRestored() follows (not verified(): nothing new was computed). Without a
+    /// job, nothing happens and false is returned.
+    bool restoreVerification(cam::VerifyReport report);
     bool preparing() const { return preparer_.busy(); }
     bool verifying() const { return verifier_.busy() || pendingVerify_; }
     bool hasJob() const { return job_ != nullptr; }
@@ -109,6 +118,7 @@ Q_SIGNALS:
     void prepared();
     void prepareFailed(const QString& message);
     void verified();
+    void verificationRestored();
     void verifyFailed(const QString& message);
     void verifyCancelled();
     /// A stock frame of the playback was shown.
@@ -118,6 +128,8 @@ private:
     void startVerify();
     void onPrepared(const std::shared_ptr<SimulationInput>& input);
     void onVerified(const std::shared_ptr<VerifyOutcome>& outcome);
+    void showVerification(std::shared_ptr<const VerifyOutcome> outcome, const QString& status);
+    void applyRestored();
     void showSummary();
     void showPose();
     void showProgram(int setup, int line);
@@ -136,6 +148,7 @@ private:
     std::shared_ptr<const PlaybackFrame> frame_;
     std::shared_ptr<QtProgress> prepareProgress_, verifyProgress_;
     bool pendingVerify_ = false;
+    std::optional<cam::VerifyReport> pendingRestore_;  ///< restoreVerification before the job was prepared
     std::size_t position_ = 0;
     double speed_ = 200.0;
     double playhead_ = 0.0;  ///< fractional position while playing

@@ -848,6 +848,14 @@ void writeVerifyReport(const VerifyInput& input, const VerifyParams& params, con
     for (std::size_t v = 0; v < colours.size(); ++v)
         colours[v] = deviationColour(v < r.deviation.size() ? r.deviation[v] : 0.0, params.tolerance);
     core::writeFileAtomically(dir / "deviation.png", encodePng(strip(input.model, colours, views)));
+    // The deviation itself, per model vertex (PLY "scalar", mm, > 0 leftover), on the model in
+    // the stock frame: for other viewers (CloudCompare, ParaView) and readVerifyReport.
+    core::Mesh deviationMesh = input.model;
+    deviationMesh.faceAttr = {};
+    deviationMesh.vertexAttr = {};
+    deviationMesh.vertexAttr.scalar = r.deviation;
+    deviationMesh.vertexAttr.scalar.resize(deviationMesh.vertexCount(), 0.0);
+    core::writeMesh(deviationMesh, dir / "deviation.ply");
     std::vector<std::pair<Vec3, Eigen::Vector3f>> marks;
     for (const auto& f : r.findings)
         if (f.hasWhere) marks.emplace_back(f.where, kindColour(f.kind));

@@ -8,7 +8,10 @@
 #include "gui/machine_panel.hpp"
 #include "gui/main_window.hpp"
 #include "gui/model_view.hpp"
+#include "gui/check_panel.hpp"
+#include "gui/mesh_loader.hpp"
 #include "gui/plan_panel.hpp"
+#include "gui/simulate_panel.hpp"
 
 #include "fresa/core/hash.hpp"
 
@@ -20,6 +23,8 @@
 #include <QElapsedTimer>
 #include <QSpinBox>
 #include <QUndoStack>
+
+#include <algorithm>
 
 #include <filesystem>
 #include <fstream>
@@ -179,6 +184,107 @@ TEST(Project, SaveAndReopenGivesTheSameParametersWorkspacePlanAndToolpaths)
     // Saving the unchanged project again writes the same project file.
     ASSERT_EQ(window.saveProject(QString::fromStdString(file.string())), QString());
     EXPECT_EQ(slurp(file), savedText);
+}
+
+TEST(Project, TheVerificationAndTheUnitsChoiceComeBackWithTheProject)
+{
+    app();
+    const test::TempDir temp;
+    const fs::path file = temp / "figurine.fresa";
+    std::shared_ptr<const VerifyOutcome> saved;
+    double extentAsRead = 0;
+    {
+        MainWindow window(/*interactive=*/false);
+        window.resize(1200, 800);
+        window.show();
+        bool shown = false, verified = false;
+        int jobs = 0;
+        QString failure;
+        QObject::connect(&window, &MainWindow::modelShown, [&](const QString&) { shown = true; });
+        QObject::connect(&window, &MainWindow::jobShown, [&] { ++jobs; });
+        QObject::connect(&window, &MainWindow::jobFailed, [&](const QString& m) { failure = m; });
+        QObject::connect(&window, &MainWindow::planFailed, [&](const QString& m) { failure = m; });
+        QObject::connect(window.simulatePanel(), &SimulatePanel::verified, [&] { verified = true; });
+        QObject::connect(window.simulatePanel(), &SimulatePanel::verifyFailed, [&](const QString& m) { failure = m; });
+        window.openFile(QString::fromStdString(demoModel().string()));
+        ASSERT_TRUE(waitUntil([&] { return shown; }));
+        extentAsRead = window.model()->mesh.bounds().size().maxCoeff();
+        // STL has no units: read as cm, the model is ten times larger.
+        ASSERT_TRUE(window.checkPanel()->chooseUnit(core::Unit::Centimetre));
+        EXPECT_NEAR(window.model()->mesh.bounds().size().maxCoeff(),
+                    10 * extentAsRead, 1e-9 * extentAsRead);
+        fastParameters(window);
+        window.startJob();
+        ASSERT_TRUE(waitUntil([&] { return jobs == 1 || !failure.isEmpty(); }));
+        ASSERT_TRUE(failure.isEmpty()) << failure.toStdString();
+        SimulatePanel* sim = window.simulatePanel();
+        ASSERT_TRUE(sim->setValue("resolution", "0.5"));
+        sim->verify();
+        ASSERT_TRUE(waitUntil([&] { return verified || !failure.isEmpty(); }));
+        ASSERT_TRUE(failure.isEmpty()) << failure.toStdString();
+        saved = sim->verification();
+        ASSERT_NE(saved, nullptr);
+        EXPECT_TRUE(window.projectModified());
+        ASSERT_EQ(window.saveProject(QString::fromStdString(file.string())), QString());
+    }
+    const fs::path verifyDir = fs::path(file.string() + ".d") / "verify";
+    for (const char* name : {"verify.json", "simulated.stl", "deviation.ply", "report.html", "deviation.png"})
+        EXPECT_TRUE(fs::exists(verifyDir / name)) << name;
+    EXPECT_NE(slurp(file).find("\"units\": \"cm\""), std::string::npos);
+
+    const auto reopen = [&](MainWindow& window, bool& same, QString& notes) {
+        window.resize(1200, 800);
+        window.show();
+        bool restored = false;
+        QObject::connect(&window, &MainWindow::projectRestored, [&](bool s, const QString& n) {
+            restored = true;
+            same = s;
+            notes = n;
+        });
+        window.openFile(QString::fromStdString(file.string()));
+        return waitUntil([&] { return restored; });
+    };
+    {
+        MainWindow window(/*interactive=*/false);
+        bool same = false;
+        QString notes;
+        ASSERT_TRUE(reopen(window, same, notes));
+        EXPECT_TRUE(same) << notes.toStdString();
+        EXPECT_EQ(window.checkPanel()->chosenUnit(), core::Unit::Centimetre);
+        EXPECT_NEAR(window.model()->mesh.bounds().size().maxCoeff(),
+                    10 * extentAsRead, 1e-9 * extentAsRead);
+        SimulatePanel* sim = window.simulatePanel();
+        ASSERT_TRUE(waitUntil([&] { return sim->verification() != nullptr; }));
+        const cam::VerifyResult& a = saved->result;
+        const cam::VerifyResult& b = sim->verification()->result;
+        EXPECT_EQ(b.passed, a.passed);
+        EXPECT_EQ(b.moves, a.moves);
+        EXPECT_NEAR(b.reachableWithinShare, a.reachableWithinShare, 1e-6);
+        EXPECT_NEAR(b.maxGouge, a.maxGouge, 1e-6);
+        EXPECT_EQ(b.findingCounts, a.findingCounts);
+        EXPECT_EQ(b.findings.size(), a.findings.size());
+        EXPECT_EQ(b.deviation, a.deviation);  // bit for bit, so the map is the same
+        EXPECT_EQ(sim->verification()->partDeviation.size(), b.simulated.vertexCount());
+        EXPECT_EQ(sim->verifyParams().resolution, 0.5);
+        EXPECT_FALSE(window.projectModified());  // read back, not computed
+    }
+    // A verify.json edited after saving is shown, and the difference is reported.
+    {
+        std::string text = slurp(verifyDir / "verify.json");
+        const auto at = text.find("\"notes\": [");
+        ASSERT_NE(at, std::string::npos);
+        text.insert(at + 10, "\"edited by hand\"" + std::string(text.compare(at + 10, 1, "]") == 0 ? "" : ", "));
+        std::ofstream(verifyDir / "verify.json", std::ios::binary) << text;
+        MainWindow window(/*interactive=*/false);
+        bool same = true;
+        QString notes;
+        ASSERT_TRUE(reopen(window, same, notes));
+        EXPECT_FALSE(same);
+        EXPECT_TRUE(notes.contains(QStringLiteral("changed after saving"))) << notes.toStdString();
+        ASSERT_TRUE(waitUntil([&] { return window.simulatePanel()->verification() != nullptr; }));
+        const auto& restoredNotes = window.simulatePanel()->verification()->result.notes;
+        EXPECT_NE(std::find(restoredNotes.begin(), restoredNotes.end(), "edited by hand"), restoredNotes.end());
+    }
 }
 
 TEST(Project, ABrokenOrNewerProjectFileChangesNothing)

@@ -35,6 +35,9 @@ Project sample(const fs::path& dir)
     p.resultJobParameters = {{"grid-cell", "0.5"}};
     p.planFingerprint = std::string(64, 'b');
     p.jobFingerprint = std::string(64, 'c');
+    p.units = "cm";
+    p.hasVerify = true;
+    p.verifyFingerprint = std::string(64, 'd');
     return p;
 }
 
@@ -70,6 +73,9 @@ TEST(Project, RoundTripKeepsEveryFieldAndTheBytesAreStable)
     EXPECT_EQ(back.resultJobParameters, p.resultJobParameters);
     EXPECT_EQ(back.planFingerprint, p.planFingerprint);
     EXPECT_EQ(back.jobFingerprint, p.jobFingerprint);
+    EXPECT_EQ(back.units, "cm");
+    EXPECT_TRUE(back.hasVerify);
+    EXPECT_EQ(back.verifyFingerprint, p.verifyFingerprint);
     // Saving what was read gives the same bytes (golden-friendly, diff-friendly).
     EXPECT_EQ(projectJson(back, file), text);
     // The model below the project's folder is stored relative, with '/'.
@@ -126,6 +132,12 @@ TEST(Project, BrokenForeignNewerAndMistypedFilesGetClearErrors)
     e = errorOf(R"({"format": "fresa-project", "version": 1, "model": {"path": "k.obj"},
                     "results": {"plan": false, "job": true}})");
     EXPECT_NE(e.find("a job needs its plan"), std::string::npos) << e;
+    e = errorOf(R"({"format": "fresa-project", "version": 1, "model": {"path": "k.obj"},
+                    "results": {"plan": true, "job": false, "verify": true}})");
+    EXPECT_NE(e.find("a verification needs its job"), std::string::npos) << e;
+    e = errorOf(R"({"format": "fresa-project", "version": 1, "model": {"path": "k.obj", "units": "furlong"}})");
+    EXPECT_NE(e.find("model.units"), std::string::npos) << e;
+    EXPECT_NE(e.find("furlong"), std::string::npos) << e;
     e = errorOf(R"({"format": "fresa-project", "version": "1", "model": {"path": "k.obj"}})");
     EXPECT_NE(e.find("whole number"), std::string::npos) << e;
     // A minimal file is enough: defaults for the rest.
@@ -134,6 +146,8 @@ TEST(Project, BrokenForeignNewerAndMistypedFilesGetClearErrors)
     EXPECT_EQ(minimal.model, fs::path("/work/p/k.obj"));
     EXPECT_TRUE(minimal.planParameters.empty());
     EXPECT_FALSE(minimal.hasPlan);
+    EXPECT_FALSE(minimal.hasVerify);
+    EXPECT_TRUE(minimal.units.empty());
 }
 
 TEST(Project, WriteIsAtomicAndReadNamesAMissingFile)

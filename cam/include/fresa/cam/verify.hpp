@@ -186,10 +186,27 @@ VerifyResult runVerify(const VerifyInput& input, const VerifyParams& params, cor
 /// verify.json (deterministic: no timings).
 std::string verifyJson(const VerifyInput& input, const VerifyParams& params, const VerifyResult& result);
 
-/// Writes DIR/verify.json, DIR/simulated.stl, DIR/report.html and its PNG pictures
-/// (part.png, deviation.png, findings.png), each atomically. Throws core::OutputError.
+/// Writes DIR/verify.json, DIR/simulated.stl, DIR/deviation.ply (the model in the stock
+/// frame with the per-vertex deviation, mm, as the PLY vertex "scalar"), DIR/report.html and
+/// its PNG pictures (part.png, deviation.png, findings.png), each atomically. Throws
+/// core::OutputError.
 void writeVerifyReport(const VerifyInput& input, const VerifyParams& params, const VerifyResult& result,
                        const std::filesystem::path& dir);
+
+/// A verification read back from the folder writeVerifyReport wrote.
+struct VerifyReport {
+    VerifyParams params;
+    VerifyResult result;  ///< the figures as verify.json rounds them (1e-6); no timings
+    std::string model, machine;  ///< verify.json "model" and "machine"
+};
+
+/// Reads DIR/verify.json (format "fresa-verify", version 1), DIR/simulated.stl and
+/// DIR/deviation.ply back into the result: every figure, the histogram, the leftover by
+/// setup, the findings with their counts, the notes, the simulated part and the per-vertex
+/// deviation (VerifyResult::vertexArea stays empty). A folder without deviation.ply (written
+/// by an older Fresa) reads with an empty deviation. Throws core::InputError naming the file
+/// and the field for a missing or malformed file, another format or a newer version.
+VerifyReport readVerifyReport(const std::filesystem::path& dir);
 
 /// RGB image, row-major from the top, 3 bytes a pixel.
 struct Image {
