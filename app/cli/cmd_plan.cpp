@@ -4,6 +4,7 @@
 #include "cli/args.hpp"
 #include "cli/commands.hpp"
 #include "fresa/cam/fabrication.hpp"
+#include "fresa/cam/plan_report.hpp"
 #include "fresa/cam/job.hpp"
 #include "fresa/cam/plan.hpp"
 #include "fresa/core/hash.hpp"
@@ -96,6 +97,7 @@ int runPlan(const std::vector<std::string>& words, const GuiLauncher&)
     const cam::Plan plan = cam::runPlan(mesh, params, progress);
     cam::writePlan(plan, params, source, cli.output);
     std::optional<cam::Fabrication> fab;
+    std::vector<cam::PlanReportSetup> reportSetups;
     if (cli.fabrication) {
         fab = cam::runFabrication(cam::jobPlanFrom(plan, params, source), fabrication, progress);
         const cam::FabricationFiles files = cam::writeFabrication(*fab, cli.output);
@@ -110,7 +112,25 @@ int runPlan(const std::vector<std::string>& words, const GuiLauncher&)
         j["setups"] = nlohmann::ordered_json::parse(cam::fabricationSetupsJson(*fab, files));
         j["warnings"] = fab->warnings;
         core::writeFileAtomically(std::filesystem::path(cli.output) / "fabrication.json", j.dump(2) + "\n");
+        for (std::size_t k = 0; k < fab->setups.size(); ++k) {
+            const cam::FabricationSetup& st = fab->setups[k];
+            cam::PlanReportSetup rs;
+            rs.name = st.name;
+            rs.aDeg = st.aDeg;
+            rs.charts = st.charts;
+            rs.stock = st.stock;
+            rs.target = st.target;
+            rs.stockVolume = st.stockVolume;
+            rs.targetVolume = st.targetVolume;
+            if (k < files.setups.size()) {
+                rs.stockFile = files.setups[k].stock;
+                rs.targetFile = files.setups[k].target;
+            }
+            reportSetups.push_back(std::move(rs));
+        }
     }
+    progress.report(1.0, "report");
+    cam::writePlanReport(plan, params, source, reportSetups, cli.output);
     progress.finish();
 
     const auto& a = plan.axis.axis;
@@ -143,7 +163,7 @@ int runPlan(const std::vector<std::string>& words, const GuiLauncher&)
             std::printf("    %-12s stock %9.1f mm^3 -> target %9.1f mm^3\n", st.name.c_str(), st.stockVolume, st.targetVolume);
         for (const auto& w : fab->warnings) std::printf("  warning: %s\n", w.c_str());
     }
-    std::printf("  outputs: %s/plan.json, timings.json, segmentation.ply%s\n", cli.output.c_str(),
+    std::printf("  outputs: %s/plan.json, timings.json, segmentation.ply, report.html%s\n", cli.output.c_str(),
                 fab ? ", fabrication.json, setups/" : "");
     return Success;
 }
