@@ -57,11 +57,12 @@ void printSummary(const cam::VerifyResult& r, const cam::VerifyParams& p)
     std::printf("  %zu moves simulated; removed %.0f of %.0f mm^3\n", r.moves, r.stockVolume - r.finalVolume, r.stockVolume);
     std::printf("  within +-%.3g mm: %.2f %% of the reachable surface (%.2f %% of all; %.1f mm^2 declared unreachable)\n",
                 p.tolerance, r.reachableWithinShare, r.withinShare, r.declaredUnreachable);
-    std::printf("  deepest gouge %.4f mm (limit %.3g), leftover %.1f mm^2, gouged %.1f mm^2\n", r.maxGouge, p.maxGouge,
-                r.leftoverArea, r.gougeArea);
+    std::printf("  deepest gouge %.4f mm (limit %.3g), gouged %.1f mm^2\n", r.maxGouge, p.maxGouge, r.gougeArea);
+    std::printf("  leftover %.1f mm^2: %.1f on faces the job declares unreachable, %.1f elsewhere (real misses; %s rule)\n",
+                r.leftoverArea, r.declaredLeftoverArea, r.realLeftoverArea, r.reachByFaces ? "per-face" : "area");
     for (const auto& l : r.leftover)
-        std::printf("    leftover facing setup %d (%s): %.1f mm^2, up to %.3f mm, centred at x %.1f mm\n", l.setup,
-                    l.name.c_str(), l.area, l.maxDeviation, l.centroid.x());
+        std::printf("    leftover facing setup %d (%s): %.1f mm^2 (%.1f real), up to %.3f mm, centred at x %.1f mm\n",
+                    l.setup, l.name.c_str(), l.area, l.realArea, l.maxDeviation, l.centroid.x());
     std::printf("  findings: %zu\n", total);
     std::size_t shown = 0;
     for (const auto& f : r.findings) {

@@ -505,8 +505,8 @@ void SimulatePanel::showSummary()
             QStringLiteral("<br>");
     text += tr("Deepest gouge: <b>%1 mm</b> (limit %2 mm)").arg(num(r.maxGouge, 3), num(p.maxGouge, 3)) +
             QStringLiteral("<br>");
-    text += tr("Leftover: <b>%1 mm²</b> (%2 mm² declared unreachable)")
-                .arg(num(r.leftoverArea, 1), num(r.declaredUnreachable, 1)) +
+    text += tr("Leftover: <b>%1 mm²</b> missed, %2 mm² on faces declared unreachable")
+                .arg(num(r.realLeftoverArea, 1), num(r.declaredLeftoverArea, 1)) +
             QStringLiteral("<br>");
     text += tr("Findings: <b>%1</b>").arg(findings) + QStringLiteral("<br>");
     text += tr("%1 moves, removed %2 of %3 mm³ at %4 mm")

@@ -397,13 +397,19 @@ std::vector<FinishingInput::ToolPart> toolParts(const machine::Tool& t, double a
 /// The material they are checked against is known on a grid of `cell` (its top at cell
 /// centres, from a tri-dexel of about that cell): each part is widened by a cell on every
 /// side and lowered by a cell, so what lies between the samples is cleared too (fresa
-/// verify at finer cells found slivers touched without this margin).
-std::vector<std::pair<double, double>> widerParts(const machine::Tool& t, double cell)
+/// verify at finer cells found slivers touched without this margin). `holderCells` cells
+/// for the holder instead: the finishing looks its clearance up at the tip's nearest
+/// cell, so the tip may be half a cell diagonal (cell / sqrt 2) from the centre it was
+/// computed for, and material half a cell diagonal beyond a sampled centre is not seen
+/// (fresa verify of the kitten at 0.1 mm found the 19 mm holder's rim grazing walls, up
+/// to 0.26 mm^3 a move, with one cell).
+std::vector<std::pair<double, double>> widerParts(const machine::Tool& t, double cell, double holderCells = 1.0)
 {
     std::vector<std::pair<double, double>> parts;
     if (t.shankDiameter > t.diameter + 1e-9) parts.emplace_back(t.shankDiameter + 2 * cell, std::max(0.0, t.fluteLength - cell));
+    const double h = holderCells * cell;
     if (t.holderDiameter > std::max(t.diameter, t.shankDiameter) + 1e-9)
-        parts.emplace_back(t.holderDiameter + 2 * cell, std::max(0.0, t.stickout - cell));
+        parts.emplace_back(t.holderDiameter + 2 * h, std::max(0.0, t.stickout - h));
     return parts;
 }
 
@@ -415,11 +421,20 @@ void holderAwareFloor(HeightGrid& floor, const HeightGrid& top, const machine::T
 {
     const auto parts = widerParts(t, floor.cell);
     if (parts.empty()) return;
-    for (int pass = 0; pass < 2; ++pass) {
+    // Raising the floor leaves more material, which may raise the floor a holder radius
+    // further out, and so on: repeat to the fixed point (two passes left the holder on
+    // material two holder radii away from the kitten's flanks; fresa verify found it).
+    for (int pass = 0; pass < 64; ++pass) {
         HeightGrid rest = minFilter(floor, t.diameter / 2);
         for (std::size_t i = 0; i < rest.z.size(); ++i) rest.z[i] = std::min(top.z[i], rest.z[i] + stepdown);
         const HeightGrid limit = toolClearanceFloor(rest, parts);
-        for (std::size_t i = 0; i < floor.z.size(); ++i) floor.z[i] = std::max(floor.z[i], limit.z[i]);
+        bool raised = false;
+        for (std::size_t i = 0; i < floor.z.size(); ++i)
+            if (limit.z[i] > floor.z[i]) {
+                floor.z[i] = limit.z[i];
+                raised = true;
+            }
+        if (!raised) break;
     }
 }
 
@@ -700,8 +715,11 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         for (auto i : idx) c += ctx.stockModel.vertices[i];
         ctx.centroid[f] = c / static_cast<double>(idx.size());
         const Vec3 va = ctx.stockModel.faceVectorArea(f);
-        ctx.area[f] = va.norm();
-        ctx.normal[f] = ctx.area[f] > 0 ? Vec3(va / ctx.area[f]) : Vec3::Zero();
+        // Newell's sum is twice the area (mesh.hpp): the job's areas (conflict matrix,
+        // unreachable_area_mm2) are in mm^2.
+        const double twice = va.norm();
+        ctx.area[f] = 0.5 * twice;
+        ctx.normal[f] = twice > 0 ? Vec3(va / twice) : Vec3::Zero();
     }
     // Slabs: the ends stay clamped while the sides are milled (seed Fig. A.3a).
     ctx.xb = xMinModel;
@@ -970,7 +988,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
             FinishingInput fi = finishingInput(sideData[k].dc.get());
             fi.region = sideMasks[k];
             fi.stockTop = topAfter;
-            fi.minTip = toolClearanceFloor(topAfter, widerParts(finish, topAfter.cell));
+            fi.minTip = toolClearanceFloor(topAfter, widerParts(finish, topAfter.cell, 2.0));
             fi.floorZ = -ctx.Rs - 1;
             FinishingResult fr = finishRegion(fi, clearZ, sideCov[k], sub, 0.55);
             Operation fo = finishingOp("finishing chart" + std::string(sp.charts.size() > 1 ? "s " : " ") + chartList + " (raster " +
@@ -1158,7 +1176,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         {
             HeightGrid left = ri.floor;
             for (std::size_t i = 0; i < left.z.size(); ++i) left.z[i] = std::min(0.0, left.z[i] + ctx.roughing.stepdown);
-            fi.minTip = toolClearanceFloor(left, widerParts(finish, left.cell));
+            fi.minTip = toolClearanceFloor(left, widerParts(finish, left.cell, 2.0));
         }
         fi.floorZ = -moldDepth - 1;
         FinishingResult fr = finishRegion(fi, params.clearance, {cov[0], cov[1], cov[2]}, sub, 0.5);
@@ -1263,7 +1281,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
             {
                 HeightGrid left = ri.floor;
                 for (std::size_t i = 0; i < left.z.size(); ++i) left.z[i] = std::min(top.z[i], left.z[i] + ctx.roughing.stepdown);
-                fi.minTip = toolClearanceFloor(left, widerParts(finish, left.cell));
+                fi.minTip = toolClearanceFloor(left, widerParts(finish, left.cell, 2.0));
             }
             fi.floorZ = -ctx.L;
             FinishingResult fr = finishRegion(fi, params.clearance, {cov[0], cov[1], cov[2]}, sub, 0.55);
@@ -1295,7 +1313,10 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
     double unreached = 0, surface = 0;
     for (std::size_t f = 0; f < F; ++f) {
         surface += ctx.area[f];
-        if (!reached[f]) unreached += ctx.area[f];
+        if (!reached[f]) {
+            unreached += ctx.area[f];
+            job.unreachableFaces.push_back(static_cast<std::uint32_t>(f));
+        }
     }
     job.unreachableArea = unreached;
     if (unreached > 0)

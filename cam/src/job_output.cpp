@@ -137,6 +137,56 @@ std::string svgOf(const Setup& s, double stockLength, double stockRadius)
 
 } // namespace
 
+std::string formatFaceRanges(const std::vector<std::uint32_t>& faces)
+{
+    std::string out;
+    for (std::size_t i = 0; i < faces.size();) {
+        std::size_t k = i;
+        while (k + 1 < faces.size() && faces[k + 1] == faces[k] + 1) ++k;
+        if (!out.empty()) out += ',';
+        out += std::to_string(faces[i]);
+        if (k > i) out += '-' + std::to_string(faces[k]);
+        i = k + 1;
+    }
+    return out;
+}
+
+std::optional<std::vector<std::uint32_t>> parseFaceRanges(const std::string& text, std::size_t faceCount, std::string* error)
+{
+    std::vector<std::uint32_t> faces;
+    std::size_t pos = 0;
+    auto fail = [&](const std::string& what) -> std::optional<std::vector<std::uint32_t>> {
+        if (error) *error = what + " at character " + std::to_string(pos + 1);
+        return std::nullopt;
+    };
+    auto number = [&](std::uint64_t& v) {
+        const std::size_t start = pos;
+        v = 0;
+        while (pos < text.size() && text[pos] >= '0' && text[pos] <= '9' && pos - start < 12) v = v * 10 + unsigned(text[pos++] - '0');
+        return pos > start;
+    };
+    while (pos < text.size()) {
+        std::uint64_t first = 0, last = 0;
+        if (!number(first)) return fail("expected a face index");
+        last = first;
+        if (pos < text.size() && text[pos] == '-') {
+            ++pos;
+            if (!number(last)) return fail("expected the last face index of a range");
+        }
+        if (last < first) return fail("range " + std::to_string(first) + "-" + std::to_string(last) + " runs backwards");
+        if (last >= faceCount)
+            return fail("face " + std::to_string(last) + " is beyond the model's " + std::to_string(faceCount) + " faces");
+        if (!faces.empty() && first <= faces.back()) return fail("face " + std::to_string(first) + " is not ascending");
+        for (std::uint64_t f = first; f <= last; ++f) faces.push_back(static_cast<std::uint32_t>(f));
+        if (pos < text.size()) {
+            if (text[pos] != ',') return fail("expected ','");
+            ++pos;
+            if (pos == text.size()) return fail("expected a face index after ','");
+        }
+    }
+    return faces;
+}
+
 std::string jobJson(const Job& job, const JobPlan& plan, const JobParams& params, gcode::Dialect dialect,
                     const std::vector<std::string>& programFiles)
 {
@@ -205,6 +255,9 @@ std::string jobJson(const Job& job, const JobPlan& plan, const JobParams& params
     j["setups"] = setups;
     j["estimated_seconds"] = r3(job.estimatedSeconds);
     j["unreachable_area_mm2"] = r3(job.unreachableArea);
+    // The faces behind that area (plan model's face indices, segmentation.ply order):
+    // `fresa verify` leaves them out of the reachable surface (verify.hpp).
+    j["unreachable_faces"] = {{"face_count", plan.model.faceCount()}, {"ranges", formatFaceRanges(job.unreachableFaces)}};
     j["drop_cutter_samples"] = job.dropSamples;
     j["warnings"] = job.warnings;
     return j.dump(2) + "\n";

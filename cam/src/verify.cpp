@@ -4,6 +4,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "fresa/cam/verify.hpp"
 
+#include "fresa/cam/job.hpp"
 #include "fresa/core/error.hpp"
 #include "fresa/core/io.hpp"
 #include "fresa/gcode/interpreter.hpp"
@@ -164,6 +165,16 @@ VerifyInput readVerifyInput(const std::filesystem::path& jobDir, const std::file
         // The job's own total (faces no setup reaches); the per-setup figures overlap where
         // an end setup finishes side faces.
         in.declaredUnreachable = j.value("unreachable_area_mm2", -1.0);
+        // Which faces (jobs written before this field lack it: the area rule then).
+        if (j.contains("unreachable_faces")) {
+            const auto& uf = j.at("unreachable_faces");
+            in.unreachableFacesOf = uf.at("face_count").get<std::size_t>();
+            std::string error;
+            auto faces = parseFaceRanges(uf.at("ranges").get<std::string>(), in.unreachableFacesOf, &error);
+            if (!faces) throw core::InputError(jobFile, "unreachable_faces.ranges: " + error);
+            in.unreachableFaces = std::move(*faces);
+            in.hasUnreachableFaces = true;
+        }
         for (const auto& sj : j.at("setups")) {
             VerifySetup s;
             s.index = sj.at("index").get<int>();
@@ -466,14 +477,35 @@ VerifyResult runVerify(const VerifyInput& input, const VerifyParams& params, cor
         result.deviation = signedDeviation(stock, input.model, params.searchDistance, sub);
     }
     const core::Mesh& model = input.model;
+    // Which rule makes the reachable surface (verify.hpp): the declared faces, when job.json
+    // lists them for a model of this many faces, else the declared area.
+    result.reachByFaces = input.hasUnreachableFaces && input.unreachableFacesOf == model.faceCount();
+    if (!input.hasUnreachableFaces)
+        result.notes.push_back("job.json does not list the unreachable faces (a job written by an older Fresa): the "
+                               "reachable share takes the declared unreachable area out of the surface, as if all of it "
+                               "were leftover; run `fresa job` again for the per-face figures");
+    else if (!result.reachByFaces)
+        result.notes.push_back("job.json lists unreachable faces of a model with " + std::to_string(input.unreachableFacesOf) +
+                               " faces, but the model has " + std::to_string(model.faceCount()) +
+                               ": the reachable share takes the declared unreachable area out of the surface instead");
+    std::vector<char> declaredFace;
+    if (result.reachByFaces) {
+        declaredFace.assign(model.faceCount(), 0);
+        for (auto f : input.unreachableFaces) declaredFace[f] = 1;
+    }
     result.vertexArea.assign(model.vertexCount(), 0.0);
+    std::vector<double> declaredVertexArea(model.vertexCount(), 0.0);  // the share of the declared faces
     std::vector<Vec3> normal(model.vertexCount(), Vec3::Zero());
+    double declaredFaceArea = 0;
     for (std::size_t f = 0; f < model.faceCount(); ++f) {
         const Vec3 va = model.faceVectorArea(f);
         const auto face = model.face(f);
         const double share = 0.5 * va.norm() / static_cast<double>(face.size());  // Newell: twice the area
+        const bool declared = !declaredFace.empty() && declaredFace[f];
+        if (declared) declaredFaceArea += 0.5 * va.norm();
         for (core::Index v : face) {
             result.vertexArea[v] += share;
+            if (declared) declaredVertexArea[v] += share;
             normal[v] += va;
         }
     }
@@ -492,16 +524,25 @@ VerifyResult runVerify(const VerifyInput& input, const VerifyParams& params, cor
         result.declaredUnreachable += input.setups[k].unreachableArea;
     }
     if (input.declaredUnreachable >= 0) result.declaredUnreachable = input.declaredUnreachable;
+    if (result.reachByFaces) result.declaredUnreachable = declaredFaceArea;
     double minDev = 0.0, maxDev = 0.0;
     for (std::size_t v = 0; v < model.vertexCount(); ++v) {
         const double a = result.vertexArea[v];
         if (!(a > 0)) continue;
         const double d = result.deviation[v];
+        const double aDeclared = declaredVertexArea[v], aReachable = std::max(0.0, a - aDeclared);
         result.surfaceArea += a;
-        if (std::abs(d) <= params.tolerance) result.withinArea += a;
-        else if (d < 0) result.gougeArea += a;
+        if (result.reachByFaces) result.reachableArea += aReachable;
+        if (std::abs(d) <= params.tolerance) {
+            result.withinArea += a;
+            if (result.reachByFaces) result.reachableWithinArea += aReachable;
+        } else if (d < 0) result.gougeArea += a;
         else {
             result.leftoverArea += a;
+            if (result.reachByFaces) {
+                result.declaredLeftoverArea += aDeclared;
+                result.realLeftoverArea += aReachable;
+            }
             std::size_t best = 0;
             double bestDot = -2;
             const Vec3 n = normal[v].normalized();
@@ -511,6 +552,7 @@ VerifyResult runVerify(const VerifyInput& input, const VerifyParams& params, cor
                     best = k;
                 }
             regions[best].area += a;
+            regions[best].realArea += result.reachByFaces ? aReachable : a;
             regions[best].centroid += a * model.vertices[v];
             regions[best].maxDeviation = std::max(regions[best].maxDeviation, d);
         }
@@ -535,8 +577,16 @@ VerifyResult runVerify(const VerifyInput& input, const VerifyParams& params, cor
             result.leftover.push_back(r);
         }
     result.withinShare = result.surfaceArea > 0 ? 100.0 * result.withinArea / result.surfaceArea : 0.0;
-    const double reachable = std::max(result.surfaceArea - result.declaredUnreachable, result.withinArea);
-    result.reachableWithinShare = reachable > 0 ? 100.0 * result.withinArea / reachable : 0.0;
+    if (!result.reachByFaces) {
+        // The area rule: the declared area counts as leftover (at most all of it).
+        result.reachableArea = std::max(result.surfaceArea - result.declaredUnreachable, result.withinArea);
+        result.reachableWithinArea = result.withinArea;
+        result.declaredLeftoverArea = std::min(result.leftoverArea, result.declaredUnreachable);
+        result.realLeftoverArea = result.leftoverArea - result.declaredLeftoverArea;
+        for (auto& r : result.leftover) r.realArea = std::max(0.0, r.area - r.declaredUnreachable);
+    }
+    result.reachableWithinShare =
+        result.reachableArea > 0 ? 100.0 * result.reachableWithinArea / result.reachableArea : 0.0;
     std::size_t findings = 0;
     for (auto c : result.findingCounts) findings += c;
     result.passed = findings == 0 && result.maxGouge <= params.maxGouge &&
@@ -787,7 +837,12 @@ std::string verifyJson(const VerifyInput& input, const VerifyParams& params, con
     dev["gouge_area_mm2"] = r6(r.gougeArea);
     dev["leftover_area_mm2"] = r6(r.leftoverArea);
     dev["declared_unreachable_area_mm2"] = r6(r.declaredUnreachable);
-    dev["unexplained_leftover_area_mm2"] = r6(std::max(0.0, r.leftoverArea - r.declaredUnreachable));
+    dev["reach_rule"] = r.reachByFaces ? "faces" : "area";
+    dev["reachable_area_mm2"] = r6(r.reachableArea);
+    dev["reachable_within_tolerance_area_mm2"] = r6(r.reachableWithinArea);
+    dev["declared_leftover_area_mm2"] = r6(r.declaredLeftoverArea);
+    dev["real_leftover_area_mm2"] = r6(r.realLeftoverArea);
+    dev["unexplained_leftover_area_mm2"] = r6(r.realLeftoverArea);
     dev["max_gouge_mm"] = r6(r.maxGouge);
     dev["max_gouge_at_mm"] = vecJson(r.maxGougeAt);
     dev["max_leftover_mm"] = r6(r.maxLeftover);
@@ -808,6 +863,7 @@ std::string verifyJson(const VerifyInput& input, const VerifyParams& params, con
                         {"name", l.name},
                         {"area_mm2", r6(l.area)},
                         {"declared_unreachable_mm2", r6(l.declaredUnreachable)},
+                        {"real_area_mm2", r6(l.realArea)},
                         {"centroid_mm", vecJson(l.centroid)},
                         {"max_deviation_mm", r6(l.maxDeviation)}});
     dev["leftover_by_setup"] = left;
@@ -884,7 +940,9 @@ void writeVerifyReport(const VerifyInput& input, const VerifyParams& params, con
     o += "<tr><th>Gouged area</th><td>" + fmt(r.gougeArea, 2) + " mm&#178; beyond &#8722;" + fmt(params.tolerance, 3) +
          " mm</td></tr>";
     o += "<tr><th>Leftover area</th><td>" + fmt(r.leftoverArea, 2) + " mm&#178; beyond +" + fmt(params.tolerance, 3) +
-         " mm; the job declared " + fmt(r.declaredUnreachable, 2) + " mm&#178; unreachable</td></tr>";
+         " mm: " + fmt(r.declaredLeftoverArea, 2) + " mm&#178; on the " + fmt(r.declaredUnreachable, 2) +
+         " mm&#178; the job declared unreachable, " + fmt(r.realLeftoverArea, 2) + " mm&#178; elsewhere (real misses; " +
+         (r.reachByFaces ? "by face" : "by area: the job does not list its unreachable faces") + ")</td></tr>";
     o += "<tr><th>Findings</th><td>" + std::to_string(total) + "</td></tr></table>\n";
     for (const auto& n : r.notes) o += "<p>" + html(n) + "</p>\n";
     o += "<h2>Simulated part</h2><img src=\"part.png\" alt=\"simulated part\">\n";
@@ -899,10 +957,11 @@ void writeVerifyReport(const VerifyInput& input, const VerifyParams& params, con
              "</td><td><span class=\"bar\" style=\"width:" + fmt(3 * pct, 1) + "px\"></span></td></tr>";
     }
     o += "</table>\n<h3>Leftover by setup (nearest milling direction)</h3><table><tr><th>Setup</th><th>Leftover mm&#178;</th>"
-         "<th>Declared unreachable mm&#178;</th><th>Max mm</th><th>Where (centroid)</th></tr>";
+         "<th>Declared unreachable mm&#178;</th><th>Real miss mm&#178;</th><th>Max mm</th><th>Where (centroid)</th></tr>";
     for (const auto& l : r.leftover)
         o += "<tr><td>" + std::to_string(l.setup) + " " + html(l.name) + "</td><td>" + fmt(l.area, 2) + "</td><td>" +
-             fmt(l.declaredUnreachable, 2) + "</td><td>" + fmt(l.maxDeviation, 3) + "</td><td>" + html(placeOf(l.centroid)) +
+             fmt(l.declaredUnreachable, 2) + "</td><td>" + fmt(l.realArea, 2) + "</td><td>" + fmt(l.maxDeviation, 3) +
+             "</td><td>" + html(placeOf(l.centroid)) +
              "</td></tr>";
     o += "</table>\n<h2>Findings</h2>\n";
     if (total == 0) o += "<p class=\"pass\">None: no crash, contact, travel, spindle or program finding.</p>\n";

@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <string>
@@ -159,6 +160,20 @@ VerifyReport readVerifyReport(const std::filesystem::path& dir)
     r.maxGouge = rd.number(dev, "max_gouge_mm", d);
     r.maxGougeAt = rd.vec(dev, "max_gouge_at_mm", d);
     r.maxLeftover = rd.number(dev, "max_leftover_mm", d);
+    // Since the per-face reach rule (older files: the area rule, the leftover all "real").
+    if (dev.contains("reach_rule")) {
+        const std::string rule = rd.text(dev, "reach_rule", d);
+        if (rule != "faces" && rule != "area") rd.fail(d + "reach_rule", "is neither \"faces\" nor \"area\"");
+        r.reachByFaces = rule == "faces";
+        r.reachableArea = rd.number(dev, "reachable_area_mm2", d);
+        r.reachableWithinArea = rd.number(dev, "reachable_within_tolerance_area_mm2", d);
+        r.declaredLeftoverArea = rd.number(dev, "declared_leftover_area_mm2", d);
+        r.realLeftoverArea = rd.number(dev, "real_leftover_area_mm2", d);
+    } else {
+        r.reachableArea = std::max(0.0, r.surfaceArea - r.declaredUnreachable);
+        r.declaredLeftoverArea = std::min(r.leftoverArea, r.declaredUnreachable);
+        r.realLeftoverArea = r.leftoverArea - r.declaredLeftoverArea;
+    }
     const Json& hist = rd.array(dev, "histogram", d);
     for (std::size_t b = 0; b < hist.size(); ++b) {
         const std::string w = d + "histogram[" + std::to_string(b) + "].";
@@ -182,6 +197,7 @@ VerifyReport readVerifyReport(const std::filesystem::path& dir)
         region.declaredUnreachable = rd.number(l, "declared_unreachable_mm2", w);
         region.centroid = rd.vec(l, "centroid_mm", w);
         region.maxDeviation = rd.number(l, "max_deviation_mm", w);
+        region.realArea = l.contains("real_area_mm2") ? rd.number(l, "real_area_mm2", w) : region.area;
         r.leftover.push_back(std::move(region));
     }
 

@@ -372,6 +372,54 @@ TEST(Job, FeedsAboveTheMachineAreClampedWithAWarning)
         for (const auto& op : s.operations) EXPECT_LE(op.feed, 100.0);
 }
 
+double faceArea(const core::Mesh& m, std::uint32_t f) { return 0.5 * m.faceVectorArea(f).norm(); }  // Newell: twice
+
+TEST(Job, UnreachableFacesAreTheFacesNoFinishingTouches)
+{
+    // The whole box job reaches every face: the list is empty, like the area.
+    const JobPlan plan = boxPlan();
+    const Job& all = boxJob();
+    double sum = 0;
+    for (auto f : all.unreachableFaces) sum += faceArea(plan.model, f);
+    EXPECT_NEAR(sum, all.unreachableArea, 1e-9);
+    // Without the end setups, the top (+Z) and bottom (-Z) faces are reached by no setup:
+    // exactly those two, 2 x 12 x 10 mm^2, and job.json lists them for fresa verify.
+    Fixture f;
+    JobParams p = fastParams();
+    p.endSetups = false;
+    core::NullProgress np;
+    const Job sides = runJob(plan, p, f.machine, f.tools, np);
+    std::vector<std::uint32_t> ends;
+    for (std::size_t k = 0; k < plan.model.faceCount(); ++k)
+        if (plan.faceChart[k] <= 1) ends.push_back(static_cast<std::uint32_t>(k));
+    ASSERT_EQ(ends.size(), 2u);
+    EXPECT_EQ(sides.unreachableFaces, ends);
+    EXPECT_NEAR(sides.unreachableArea, 2 * (2 * kHalfX) * (2 * kHalfY), 1e-9);
+    const std::string json = jobJson(sides, plan, p, gcode::Dialect::Uccnc, {});
+    EXPECT_NE(json.find("\"unreachable_faces\": {\n    \"face_count\": 6,\n    \"ranges\": \"4-5\"\n  }"), std::string::npos)
+        << json.substr(json.find("\"unreachable_faces\""), 120);
+}
+
+TEST(Job, FaceRangesRoundTrip)
+{
+    EXPECT_EQ(formatFaceRanges({}), "");
+    EXPECT_EQ(formatFaceRanges({7}), "7");
+    const std::vector<std::uint32_t> faces{0, 1, 2, 5, 9, 10, 4000000000u};
+    EXPECT_EQ(formatFaceRanges(faces), "0-2,5,9-10,4000000000");
+    EXPECT_EQ(parseFaceRanges("0-2,5,9-10,4000000000", 4000000001u), faces);
+    EXPECT_EQ(parseFaceRanges("", 0), std::vector<std::uint32_t>{});
+    std::string error;
+    EXPECT_FALSE(parseFaceRanges("0-2,5", 5, &error));  // face 5 of 5
+    EXPECT_NE(error.find("beyond"), std::string::npos) << error;
+    EXPECT_FALSE(parseFaceRanges("3-1", 10, &error));
+    EXPECT_FALSE(parseFaceRanges("1,1", 10, &error));   // not ascending
+    EXPECT_FALSE(parseFaceRanges("1-3,2", 10, &error)); // overlapping
+    EXPECT_FALSE(parseFaceRanges("1,", 10, &error));
+    EXPECT_FALSE(parseFaceRanges("a", 10, &error));
+    EXPECT_FALSE(parseFaceRanges("1 2", 10, &error));
+    EXPECT_FALSE(parseFaceRanges("99999999999999999999", 10, &error));
+}
+
 } // namespace
 } // namespace fresa::cam
 

@@ -72,6 +72,11 @@ Written sample()
     r.maxGouge = 0.031;
     r.maxGougeAt = core::Vec3(5, 1.25, -3);
     r.maxLeftover = 0.75;
+    r.reachByFaces = true;
+    r.reachableArea = 370;
+    r.reachableWithinArea = 300.5;
+    r.declaredLeftoverArea = 5.5;
+    r.realLeftoverArea = 68.5;
     r.histogramEdges = {-0.15, 0.0, 0.15};
     r.histogramArea = {1.5, 100, 200.5, 74};
     const auto region = [](int setup, const char* name, double area, double declared, const core::Vec3& at, double dev) {
@@ -82,6 +87,7 @@ Written sample()
         l.declaredUnreachable = declared;
         l.centroid = at;
         l.maxDeviation = dev;
+        l.realArea = area - declared;
         return l;
     };
     r.leftover = {region(1, "side-a000", 70, 4, core::Vec3(10, 0, 3), 0.75), region(2, "end-first", 4, 2, core::Vec3(5, 0, 0), 0.5)};
@@ -139,6 +145,12 @@ TEST(VerifyReport, ReadsBackWhatWasWritten)
     EXPECT_DOUBLE_EQ(b.maxGouge, a.maxGouge);
     EXPECT_EQ(b.maxGougeAt, a.maxGougeAt);
     EXPECT_DOUBLE_EQ(b.maxLeftover, a.maxLeftover);
+    EXPECT_TRUE(b.reachByFaces);
+    EXPECT_DOUBLE_EQ(b.reachableArea, 370);
+    EXPECT_DOUBLE_EQ(b.reachableWithinArea, 300.5);
+    EXPECT_DOUBLE_EQ(b.declaredLeftoverArea, 5.5);
+    EXPECT_DOUBLE_EQ(b.realLeftoverArea, 68.5);
+    EXPECT_DOUBLE_EQ(b.leftover[0].realArea, 66);
     EXPECT_EQ(b.histogramEdges, a.histogramEdges);
     EXPECT_EQ(b.histogramArea, a.histogramArea);
     ASSERT_EQ(b.leftover.size(), 2u);

@@ -2,6 +2,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "fresa/cam/verify.hpp"
 
+#include "fresa/cam/job.hpp"
+
 #include "fresa/core/error.hpp"
 #include "fresa/core/io.hpp"
 
@@ -14,6 +16,7 @@
 #include <fstream>
 #include <numbers>
 #include <numeric>
+#include <optional>
 #include <sstream>
 
 namespace fresa::cam {
@@ -127,15 +130,37 @@ struct JobSpec {
     std::string end = endProgram(1.0);
     double flute = 5.0, stickout = 15.0, holderDiameter = 19.0;
     double endUnreachable = 0.0;
+    /// job.json "unreachable_faces.ranges" (faces of the model below); nullopt: a job.json
+    /// of an older Fresa without the field. `facesOf`: its face_count (0: the model's).
+    std::optional<std::string> unreachableFaces = std::string();
+    std::size_t facesOf = 0;
     std::string machine = "stepcraft-2840-4th-axis";
 };
+
+core::Mesh jobModel() { return xCylinder(8.0, 0.0, 29.0, 96, 30); }
+
+/// The faces of jobModel() with `label` (0 side, 1 the x = 0 cap, 2 the x = 29 cap) as
+/// ranges, and their area.
+std::string facesLabelled(int label, double* area = nullptr)
+{
+    const core::Mesh m = jobModel();
+    std::vector<std::uint32_t> faces;
+    double a = 0;
+    for (std::size_t f = 0; f < m.faceCount(); ++f)
+        if (m.faceAttr.label[f] == label) {
+            faces.push_back(static_cast<std::uint32_t>(f));
+            a += 0.5 * m.faceVectorArea(f).norm();  // Newell: twice the area
+        }
+    if (area) *area = a;
+    return formatFaceRanges(faces);
+}
 
 /// A job folder: stock 20 x 30 mm, model = cylinder r 8 over x in [0, 29] (plan/segmentation.ply,
 /// model frame = stock frame shifted by 10 mm along X), a side setup and an end setup.
 void writeJobFolder(const fs::path& dir, const JobSpec& spec)
 {
     fs::create_directories(dir / "plan");
-    core::Mesh model = xCylinder(8.0, 0.0, 29.0, 96, 30);
+    core::Mesh model = jobModel();
     for (auto& v : model.vertices) v.x() -= 10.0;  // model frame: the offset below maps it back
     core::writeMesh(model, dir / "plan" / "segmentation.ply");
     std::ofstream(dir / "01-side-a000.tap") << spec.side;
@@ -152,7 +177,11 @@ void writeJobFolder(const fs::path& dir, const JobSpec& spec)
   "frame": {"rotation": [[1,0,0],[0,1,0],[0,0,1]], "offset_mm": [0,0,0]}, "unreachable_area_mm2": 0},
  {"index": 2, "name": "end-top", "file": "02-end-top.tap", "kind": "end-first", "a_deg": null, "charts": [2],
   "frame": {"rotation": [[0,1,0],[0,0,1],[1,0,0]], "offset_mm": [0,0,-30]}, "unreachable_area_mm2": )"
-      << spec.endUnreachable << "}]}\n";
+      << spec.endUnreachable << "}]";
+    if (spec.unreachableFaces)
+        j << R"(, "unreachable_faces": {"face_count": )" << (spec.facesOf ? spec.facesOf : model.faceCount())
+          << R"(, "ranges": ")" << *spec.unreachableFaces << "\"}";
+    j << "}\n";
     std::ofstream(dir / "job.json") << j.str();
 }
 
@@ -295,13 +324,86 @@ TEST(Verify, SkippedSetupLeavesLeftoverAndTheReportSaysWhere)
     EXPECT_LT(r.leftoverArea - big.area, 10.0);
     EXPECT_LE(r.maxGouge, 0.25);
 
-    // When the job itself declares that area unreachable, the reachable share passes.
+    // An older job.json (no unreachable_faces) that declares that area unreachable: the
+    // area rule takes it out of the surface, the reachable share passes, and a note says
+    // which rule was used.
     spec.endUnreachable = kPi * 64 * 1.05;
+    spec.unreachableFaces.reset();
     writeJobFolder(tmp.path(), spec);
     const VerifyResult declared = verifyFolder(tmp.path(), fastParams(0.2));
+    EXPECT_FALSE(declared.reachByFaces);
     EXPECT_LT(declared.withinShare, 98.0);
     EXPECT_GE(declared.reachableWithinShare, 98.0);
     EXPECT_TRUE(declared.passed);
+    EXPECT_NEAR(declared.reachableArea, std::max(declared.surfaceArea - kPi * 64 * 1.05, declared.withinArea), 1e-9);
+    EXPECT_NEAR(declared.declaredLeftoverArea, std::min(declared.leftoverArea, kPi * 64 * 1.05), 1e-9);
+    EXPECT_NEAR(declared.realLeftoverArea, declared.leftoverArea - declared.declaredLeftoverArea, 1e-9);
+    ASSERT_EQ(declared.notes.size(), 1u);
+    EXPECT_NE(declared.notes[0].find("does not list the unreachable faces"), std::string::npos) << declared.notes[0];
+}
+
+TEST(Verify, DeclaredUnreachableFacesAreLeftOutOfTheReachableShare)
+{
+    // The end setup is skipped: the x = 29 cap keeps 1 mm of stock. The job lists exactly
+    // that cap's faces as unreachable (and, to show the figure is not used, declares 0 mm^2).
+    test::TempDir tmp;
+    JobSpec spec;
+    spec.end = "%\n(end setup skipped)\nM30\n";
+    double capArea = 0, otherCap = 0, side = 0;
+    spec.unreachableFaces = facesLabelled(2, &capArea);
+    facesLabelled(1, &otherCap);
+    facesLabelled(0, &side);
+    writeJobFolder(tmp.path(), spec);
+    const VerifyResult r = verifyFolder(tmp.path(), fastParams(0.2));
+    EXPECT_TRUE(r.reachByFaces);
+    EXPECT_TRUE(r.notes.empty()) << r.notes[0];
+    EXPECT_NEAR(r.declaredUnreachable, capArea, 1e-9);
+    // The reachable surface is exactly the side and the other cap.
+    EXPECT_NEAR(r.reachableArea, side + otherCap, 1e-9);
+    EXPECT_NEAR(r.surfaceArea, side + otherCap + capArea, 1e-9);
+    // The cap is leftover (1 mm of stock), and it is declared, but for the rim vertices
+    // (their diagonal normal leaves the material at once: within tolerance), whose share of
+    // the cap is at most 2/3 of the outer ring of cap triangles (radii 8 and 7 mm); the real
+    // misses are at most the side's share of the rim (half a 1 mm ring of the side).
+    const double rimShare = 2.0 / 3.0 * kPi * (64 - 49);
+    EXPECT_LE(r.declaredLeftoverArea, capArea + 1e-9);
+    EXPECT_GE(r.declaredLeftoverArea, capArea - rimShare);
+    EXPECT_GE(r.realLeftoverArea, 0.0);
+    EXPECT_LE(r.realLeftoverArea, 0.5 * 2 * kPi * 8 * 1.0 + 1e-6);
+    EXPECT_NEAR(r.declaredLeftoverArea + r.realLeftoverArea, r.leftoverArea, 1e-9);
+    double regionsReal = 0;
+    for (const auto& l : r.leftover) regionsReal += l.realArea;
+    EXPECT_NEAR(regionsReal, r.realLeftoverArea, 1e-9);
+    // Share of the reachable surface: the rim's side share is all that is missed there.
+    EXPECT_NEAR(r.reachableWithinShare, 100.0 * r.reachableWithinArea / r.reachableArea, 1e-12);
+    EXPECT_LE(r.reachableWithinArea, r.reachableArea - r.realLeftoverArea + 1e-9);
+    EXPECT_GE(r.reachableWithinArea, r.reachableArea - r.realLeftoverArea - r.gougeArea - 1e-9);
+    EXPECT_GE(r.reachableWithinShare, 98.0);
+    EXPECT_LT(r.withinShare, 90.0);  // the cap is a ninth of the surface
+    EXPECT_TRUE(r.passed);
+    const VerifyInput in = readVerifyInput(tmp.path());
+    const std::string json = verifyJson(in, fastParams(0.2), r);
+    EXPECT_NE(json.find("\"reach_rule\": \"faces\""), std::string::npos);
+    EXPECT_NE(json.find("\"real_leftover_area_mm2\""), std::string::npos);
+
+    // The same job declaring the side faces instead: the cap's leftover is a real miss, and
+    // the share is over the caps only.
+    spec.unreachableFaces = facesLabelled(0);
+    writeJobFolder(tmp.path(), spec);
+    const VerifyResult wrong = verifyFolder(tmp.path(), fastParams(0.2));
+    EXPECT_NEAR(wrong.reachableArea, capArea + otherCap, 1e-9);
+    EXPECT_GE(wrong.realLeftoverArea, capArea - rimShare);
+    EXPECT_LT(wrong.reachableWithinShare, 55.0);
+    EXPECT_FALSE(wrong.passed);
+
+    // Faces of another model (its face count differs, e.g. --model): the area rule, noted.
+    spec.unreachableFaces = facesLabelled(2);
+    spec.facesOf = jobModel().faceCount() + 1;
+    writeJobFolder(tmp.path(), spec);
+    const VerifyResult other = verifyFolder(tmp.path(), fastParams(0.2));
+    EXPECT_FALSE(other.reachByFaces);
+    ASSERT_EQ(other.notes.size(), 1u);
+    EXPECT_NE(other.notes[0].find("faces, but the model has"), std::string::npos) << other.notes[0];
 }
 
 TEST(Verify, SpindleOffAndFeedZeroAndUnknownCodesAreFindings)
@@ -379,6 +481,17 @@ TEST(Verify, BadInputsThrow)
     writeJobFolder(tmp.path(), {});
     fs::remove(tmp / "plan" / "segmentation.ply");
     EXPECT_THROW(readVerifyInput(tmp.path()), core::InputError);
+    for (const char* ranges : {"5-2", "1,1", "x", "0-99999"}) {  // backwards, repeated, not a number, beyond the faces
+        JobSpec bad;
+        bad.unreachableFaces = ranges;
+        writeJobFolder(tmp.path(), bad);
+        try {
+            readVerifyInput(tmp.path());
+            ADD_FAILURE() << ranges << " was accepted";
+        } catch (const core::InputError& e) {
+            EXPECT_NE(std::string(e.what()).find("unreachable_faces.ranges"), std::string::npos) << e.what();
+        }
+    }
     writeJobFolder(tmp.path(), {});
     const VerifyInput in = readVerifyInput(tmp.path());
     VerifyParams p = fastParams();

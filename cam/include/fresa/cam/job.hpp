@@ -42,7 +42,9 @@
 #include "fresa/machine/profile.hpp"
 #include "fresa/machine/tool_library.hpp"
 
+#include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -164,6 +166,9 @@ struct Job {
     std::vector<std::string> warnings;
     double estimatedSeconds = 0;      ///< all programs
     double unreachableArea = 0;       ///< mm^2 of the model no finishing touches
+    /// The faces behind unreachableArea: indices into JobPlan::model's faces (the plan's
+    /// segmentation.ply, in its order), ascending, each once (job.json "unreachable_faces").
+    std::vector<std::uint32_t> unreachableFaces;
     std::size_t dropSamples = 0;      ///< drop-cutter evaluations
     JobTimings timings;
     std::string machine, material;
@@ -184,7 +189,17 @@ gcode::PostOptions postOptionsFor(const machine::MachineProfile& machine, gcode:
 void writeJob(const Job& job, const JobPlan& plan, const JobParams& params, gcode::Dialect dialect,
               const machine::MachineProfile& machine, const std::filesystem::path& dir);
 
-/// job.json text (deterministic: no timings).
+/// Face indices as job.json writes them ("unreachable_faces.ranges"): ascending runs,
+/// "first-last" (inclusive) or "index" for a run of one, joined by ","; "" when empty.
+/// Precondition: `faces` ascending without repeats.
+std::string formatFaceRanges(const std::vector<std::uint32_t>& faces);
+/// The inverse: every index < faceCount, runs ascending and not overlapping; otherwise an
+/// error message (what and where in the text) instead of a value.
+std::optional<std::vector<std::uint32_t>> parseFaceRanges(const std::string& text, std::size_t faceCount,
+                                                          std::string* error = nullptr);
+
+/// job.json text (deterministic: no timings). "unreachable_faces": {"face_count": the plan
+/// model's faces, "ranges": formatFaceRanges(Job::unreachableFaces)}.
 std::string jobJson(const Job& job, const JobPlan& plan, const JobParams& params, gcode::Dialect dialect,
                     const std::vector<std::string>& programFiles);
 

@@ -34,10 +34,14 @@
 // Pass rule (the quality target): no finding, the deepest gouge (material removed
 // inside the model, negative deviation) no deeper than `maxGouge` (0.02 mm), and at least
 // `minWithinShare` (98 %) of the reachable surface within +-tolerance. "Reachable": the
-// plan folder does not say which faces no cutter reaches, only how much area each setup
-// could not touch (job.json setups[].unreachable_area_mm2); that area is taken out of the
-// surface before the share is computed (as if all of it were leftover), and the leftover
-// beyond it is the real miss.
+// model faces the job does not declare unreachable (job.json "unreachable_faces": faces of
+// the plan's segmentation.ply no setup's finishing touches). Each vertex carries a third of
+// each of its faces' areas; the share of the declared faces is left out of the reachable
+// surface, so the share is withinArea(reachable part) / reachableArea. Leftover on declared
+// faces is "declared", leftover elsewhere is a real miss. An older job.json without the
+// faces (or a --model whose face count differs): the declared unreachable AREA is taken out
+// of the surface instead (as if all of it were leftover), the leftover beyond it is the
+// real miss, and a note says so.
 #pragma once
 
 #include "fresa/cam/dexel_stock.hpp"
@@ -50,6 +54,7 @@
 #include <Eigen/Core>
 
 #include <array>
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -108,6 +113,13 @@ struct VerifyInput {
     /// job.json's "unreachable_area_mm2" (mm^2 no setup's finishing reaches), or -1 when the
     /// job does not say: then the setups' figures are summed.
     double declaredUnreachable = -1;
+    /// job.json's "unreachable_faces": faces of the plan's model (segmentation.ply face
+    /// order, which `model` keeps) no finishing reaches, ascending; they refer to a model
+    /// of `unreachableFacesOf` faces. Older jobs do not list them (hasUnreachableFaces
+    /// false): runVerify then falls back to the area rule (top of this file).
+    bool hasUnreachableFaces = false;
+    std::size_t unreachableFacesOf = 0;
+    std::vector<std::uint32_t> unreachableFaces;
     std::optional<machine::MachineProfile> machine;  ///< travel and A limits (none: not checked)
     std::string machineName;        ///< as job.json names it
     std::string modelFile;          ///< where the model came from, for the report
@@ -142,6 +154,7 @@ struct LeftoverRegion {
     std::string name;
     double area = 0;                ///< mm^2
     double declaredUnreachable = 0; ///< mm^2, the job's own figure for that setup
+    double realArea = 0;            ///< mm^2 of `area` not on declared-unreachable faces (a real miss)
     core::Vec3 centroid = core::Vec3::Zero();  ///< stock frame, mm (area-weighted)
     double maxDeviation = 0;        ///< mm
 };
@@ -165,9 +178,15 @@ struct VerifyResult {
     std::vector<double> deviation;                  ///< mm, per model vertex (> 0 leftover)
     std::vector<double> vertexArea;                 ///< mm^2
     double surfaceArea = 0, withinArea = 0, gougeArea = 0, leftoverArea = 0;  ///< mm^2
-    double declaredUnreachable = 0;                 ///< mm^2, job.json
+    /// mm^2: the area of the declared faces on the model (face rule), else job.json's figure
+    double declaredUnreachable = 0;
+    bool reachByFaces = false;                      ///< the face rule was used (else the area rule)
+    double reachableArea = 0;                       ///< mm^2, surface not on declared faces (area rule: surface - declared)
+    double reachableWithinArea = 0;                 ///< mm^2 of it within tolerance
+    double declaredLeftoverArea = 0;                ///< mm^2 of leftover on declared faces (area rule: min(leftover, declared))
+    double realLeftoverArea = 0;                    ///< mm^2 of leftover elsewhere: the real misses
     double withinShare = 0;                         ///< %, of the whole surface
-    double reachableWithinShare = 0;                ///< %, of the surface minus the declared unreachable area
+    double reachableWithinShare = 0;                ///< %, reachableWithinArea / reachableArea
     double maxGouge = 0;                            ///< mm, >= 0 (depth of the deepest gouge)
     double maxLeftover = 0;                         ///< mm, >= 0
     core::Vec3 maxGougeAt = core::Vec3::Zero();     ///< stock frame
