@@ -155,6 +155,12 @@ int runPlan(const std::vector<std::string>& words, const GuiLauncher&)
             std::printf("    #%d A=%5.1f deg %9.1f mm^2 %6zu faces\n", c.id, c.angleDeg, c.area, c.faces.size());
         }
     }
+    if (plan.recovery.restored.vertexCount() > 0)
+        std::printf("  detail recovery (A.3.4): distance to the input mean %.3f %%, max %.3f %% of the bbox diagonal "
+                    "(filtered %.3f %%, %.3f %%); %zu faces not visible from their chart's direction; %d sweeps\n",
+                    100 * plan.recovery.meanDistance, 100 * plan.recovery.maxDistance,
+                    100 * plan.recovery.filteredMeanDistance, 100 * plan.recovery.filteredMaxDistance,
+                    plan.recovery.nonVisibleFaces.size(), plan.recovery.sweeps);
     for (const auto& w : plan.warnings) std::printf("  warning: %s\n", w.c_str());
     if (fab) {
         std::printf("  fabrication: %zu setups, order cost %.1f mm^2, milled from a non-planned direction %.1f mm^2\n",

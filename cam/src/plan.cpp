@@ -28,6 +28,7 @@ void forEachStep(PlanP& p, Fn&& fn)
     fn(axisParamTable(), p.axis);
     fn(visibilityParamTable(), p.visibility);
     fn(segmentParamTable(), p.segment);
+    fn(detailRecoveryParamTable(), p.recovery);
 }
 
 double faceArea(const core::Mesh& m, std::size_t f) { return 0.5 * m.faceVectorArea(f).norm(); }
@@ -123,7 +124,7 @@ Plan runPlan(const core::Mesh& input, const PlanParams& params, core::Progress& 
         plan.visibility = computeVisibility(mesh, scene, plan.axis.axis, params.visibility, sub);
     }
     {
-        core::SubProgress sub(progress, 0.75, 1.0);
+        core::SubProgress sub(progress, 0.75, 0.92);
         plan.segmentation = segment(mesh, plan.visibility, plan.axis, plan.saliency.face, params.segment, sub);
     }
     std::vector<char> region(mesh.faceCount(), 2);
@@ -149,6 +150,18 @@ Plan runPlan(const core::Mesh& input, const PlanParams& params, core::Progress& 
                                 "into their neighbours)");
     }
     plan.timings.association = since(t);
+
+    // Detail recovery (A.3.4): the filtered model takes back the unfiltered differential
+    // coordinates where its charts' directions still see every face (eq. A.6).
+    t = Clock::now();
+    if (params.recovery.enabled && params.prepare.taubinIterations > 0) {
+        std::vector<core::Vec3> elevation(mesh.faceCount());
+        for (std::size_t f = 0; f < mesh.faceCount(); ++f)
+            elevation[f] = plan.visibility.elevation(static_cast<std::size_t>(plan.segmentation.faceDirection[f]));
+        core::SubProgress sub(progress, 0.92, 1.0);
+        plan.recovery = recoverDetail(plan.prepared.model, mesh, elevation, params.recovery, sub);
+    }
+    plan.timings.recovery = since(t);
     plan.timings.total = since(start);
     progress.report(1.0, "done");
     return plan;
@@ -222,8 +235,26 @@ std::string planJson(const Plan& plan, const PlanParams& params, const PlanSourc
                         {"milled_unseen_faces", seg.nonVisibleFaces.size()},
                         {"milled_unseen_area_mm2", seg.nonVisibleArea},
                         {"milled_unseen_share", seg.nonVisibleArea / std::max(mesh.surfaceArea(), 1e-300)}};
-    j["steps_done"] = J::array({"prepare", "saliency", "axis", "visibility", "segmentation"});
-    j["steps_pending"] = J::array({"boundary smoothing", "detail recovery", "fabrication sequence"});
+    const DetailRecoveryResult& rec = plan.recovery;
+    const bool recovered = rec.restored.vertexCount() > 0;
+    if (recovered) {
+        // Fidelity (issue #3): vertex distances to the input, relative to its bbox diagonal.
+        j["detail_recovery"] = {{"sweeps", rec.sweeps},
+                                {"mean_distance_relative", rec.meanDistance},
+                                {"max_distance_relative", rec.maxDistance},
+                                {"filtered_mean_distance_relative", rec.filteredMeanDistance},
+                                {"filtered_max_distance_relative", rec.filteredMaxDistance},
+                                {"non_visible_faces", rec.nonVisibleFaces.size()},
+                                {"non_visible_area_mm2", rec.nonVisibleArea}};
+    } else {
+        j["detail_recovery"] = J();
+    }
+    J done = J::array({"prepare", "saliency", "axis", "visibility", "segmentation"});
+    J pending = J::array({"boundary smoothing"});
+    if (recovered) done.push_back("detail recovery");
+    pending.push_back("fabrication sequence (fresa plan --fabrication)");
+    j["steps_done"] = done;
+    j["steps_pending"] = pending;
     j["warnings"] = plan.warnings;
     j["timings_file"] = "timings.json";
     return j.dump(2) + "\n";
@@ -235,6 +266,7 @@ std::string planTimingsJson(const Plan& plan)
                                 {"saliency_s", plan.timings.saliency},
                                 {"orientation_s", plan.timings.orientation},
                                 {"association_s", plan.timings.association},
+                                {"recovery_s", plan.timings.recovery},
                                 {"total_s", plan.timings.total}};
     return j.dump(2) + "\n";
 }

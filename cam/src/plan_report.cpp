@@ -208,6 +208,14 @@ void writePlanReport(const Plan& plan, const PlanParams& params, const PlanSourc
          percent(seg.nonVisibleArea) + " %)</td></tr>";
     o += "<tr><th>Visible from no direction</th><td>" + fixed(plan.neverVisibleArea, 2) + " mm&#178; (" +
          percent(plan.neverVisibleArea) + " %, " + std::to_string(plan.neverVisibleFaces.size()) + " faces)</td></tr>";
+    if (plan.recovery.restored.vertexCount() > 0) {
+        const DetailRecoveryResult& rec = plan.recovery;
+        o += "<tr><th>Fidelity (detail recovery, seed A.3.4)</th><td>mean " + fixed(rec.meanDistance * 100, 3) + " %, max " +
+             fixed(rec.maxDistance * 100, 3) + " % of the bounding-box diagonal (filtered: mean " +
+             fixed(rec.filteredMeanDistance * 100, 3) + " %, max " + fixed(rec.filteredMaxDistance * 100, 3) +
+             " %; seed: under 1 % on average); " + std::to_string(rec.nonVisibleFaces.size()) + " faces (" +
+             fixed(rec.nonVisibleArea, 2) + " mm&#178;) end up not visible from their chart's direction</td></tr>";
+    }
     o += "</table>\n";
     for (const std::string& w : plan.warnings) o += "<p class=\"warn\">" + html(w) + "</p>\n";
 

@@ -78,6 +78,15 @@ TEST(Plan, RunsTheStepsAndCoversTheSurface)
     segMesh.validate("segmentation");
     EXPECT_EQ(segMesh.faceAttr.label.size(), m.faceCount());
     EXPECT_NE(cam::chartColor(0), cam::chartColor(1));
+    // Detail recovery (A.3.4) ran on the filtered model: the same faces, closer to the input
+    // than the filtered model, within the seed's fidelity (< 1e-2 of the diagonal on average).
+    const auto& rec = plan.recovery;
+    ASSERT_EQ(rec.restored.vertexCount(), m.vertexCount());
+    EXPECT_EQ(rec.restored.faceIndices, m.faceIndices);
+    EXPECT_GT(rec.filteredMeanDistance, 0);
+    EXPECT_LT(rec.meanDistance, rec.filteredMeanDistance);
+    EXPECT_LT(rec.meanDistance, 1e-2);
+    EXPECT_GE(rec.sweeps, 1);
 }
 
 TEST(Plan, JsonIsDeterministicAndRecordsTheInputs)

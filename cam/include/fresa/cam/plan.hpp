@@ -7,8 +7,9 @@
 //   -> best rotation axis (A.3.2, eqs. A.2/A.3) phase O
 //   -> per-face visibility (A.3.2, eq. A.4)   \ phase A
 //   -> segmentation into charts (A.3.3, eqs. A.4/A.5, graph cut, small-chart merge) /
-// Boundary smoothing, detail recovery (A.3.4) and the fabrication sequence (A.3.5) are
-// added to this driver as they land; plan.json records which steps ran.
+//   -> detail recovery (A.3.4, eq. A.6) of the filtered model under the charts' constraints
+// Boundary smoothing is not done yet; the fabrication sequence (A.3.5) runs after the plan
+// (fabrication.hpp). plan.json records which steps ran.
 //
 // Frames: the prepared model is in millimetres, centred on its bounding box. The rotation
 // axis is a unit direction in that frame. A setup's frame (for the stock/target meshes of
@@ -17,6 +18,7 @@
 #pragma once
 
 #include "fresa/cam/axis.hpp"
+#include "fresa/cam/detail_recovery.hpp"
 #include "fresa/cam/prepare.hpp"
 #include "fresa/cam/saliency.hpp"
 #include "fresa/cam/segment.hpp"
@@ -40,6 +42,7 @@ struct PlanParams {
     VisibilityParams visibility;
     SaliencyParams saliency;
     SegmentParams segment;
+    DetailRecoveryParams recovery;
     std::optional<core::Vec3> userAxis;          ///< overrides the axis search
     std::filesystem::path saliencyFile;          ///< per-face saliency overriding the automatic one
 };
@@ -59,6 +62,7 @@ struct PlanTimings {
     double saliency = 0;      ///< S
     double orientation = 0;   ///< O: the axis search
     double association = 0;   ///< A: visibility + segmentation
+    double recovery = 0;      ///< detail recovery (A.3.4; the seed counts it in its phase M)
     double total = 0;
 };
 
@@ -69,6 +73,9 @@ struct Plan {
     Visibility visibility;
     SaliencyResult saliency;
     Segmentation segmentation;
+    /// Detail recovery (A.3.4) of the filtered model under the charts' height-field
+    /// constraints; empty `restored` when it did not run (turned off, or no prefilter).
+    DetailRecoveryResult recovery;
     std::vector<std::uint32_t> neverVisibleFaces;  ///< faces visible along no direction
     double neverVisibleArea = 0;     ///< mm^2
     double sideArea = 0, topArea = 0, bottomArea = 0;  ///< mm^2
