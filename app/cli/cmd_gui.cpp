@@ -27,7 +27,7 @@ const core::ParamTable<GuiParams>& guiTable()
         {"open", &GuiParams::open, "model file (STL, OBJ, PLY, OFF, 3MF) or project (.fresa) to open"},
         {"screenshot", &GuiParams::screenshot, "render the window to this PNG file and exit"},
         {"size", &GuiParams::size, "window size in pixels, WIDTHxHEIGHT"},
-        {"workspace", &GuiParams::workspace, "workspace to show", {"", "model", "plan", "toolpaths", "simulate", "machine"}},
+        {"workspace", &GuiParams::workspace, "workspace to show", {"", "compose", "model", "plan", "toolpaths", "simulate", "machine"}},
         {"run", &GuiParams::run,
          "run the workspace's main action and wait for it (plan; toolpaths: the plan, then the toolpaths; "
          "simulate: those, then the verification)"},

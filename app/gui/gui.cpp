@@ -3,6 +3,7 @@
 
 #include "gui/job_panel.hpp"
 #include "gui/machine_panel.hpp"
+#include "gui/compose_panel.hpp"
 #include "gui/main_window.hpp"
 #include "gui/model_view.hpp"
 #include "gui/plan_panel.hpp"
@@ -121,6 +122,9 @@ std::string applyOptions(MainWindow& window, const GuiOptions& options)
     if (isProject(options) && (options.runPlan || !options.planOverrides.empty() || !options.jobOverrides.empty()))
         return "--run, --plan-set and --job-set take a model; a project brings its own parameters and results";
     if (options.runPlan && options.openFile.empty()) return "--run needs a model to open (--open FILE)";
+    if (MainWindow::isCharacterFile(QString::fromStdString(options.openFile)) &&
+        (options.runPlan || !options.planOverrides.empty() || !options.jobOverrides.empty()))
+        return "--run, --plan-set and --job-set take a model; a character opens in the Compose workspace";
     if (options.latencyReport && (!options.runPlan || options.screenshot.empty()))
         return "--latency-report needs --run and --screenshot";
     if (options.setup < 0) return "--setup: expected a setup number from 1";
@@ -292,6 +296,13 @@ int runScreenshot(QApplication& app, const GuiOptions& options)
     QObject::connect(&window, &MainWindow::planFailed, &window, planFailed);
     QObject::connect(&window, &MainWindow::planCancelled, &window, [planFailed] { planFailed(QStringLiteral("cancelled")); });
     QObject::connect(&window, &MainWindow::openFailed, &window, [&](const QString&, const QString& message) {
+        std::fprintf(stderr, "fresa: %s\n", message.toStdString().c_str());
+        exitCode = 1;
+        app.exit(1);
+    });
+    // A rigged character opens in the Compose workspace: the screenshot waits for it.
+    QObject::connect(window.composePanel(), &ComposePanel::characterLoaded, &window, [&](int) { capture(); });
+    QObject::connect(window.composePanel(), &ComposePanel::loadFailed, &window, [&](const QString& message) {
         std::fprintf(stderr, "fresa: %s\n", message.toStdString().c_str());
         exitCode = 1;
         app.exit(1);

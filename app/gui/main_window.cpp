@@ -4,6 +4,7 @@
 #include "cli/cli.hpp"
 
 #include "gui/check_panel.hpp"
+#include "gui/compose_panel.hpp"
 #include "gui/job_panel.hpp"
 #include "gui/machine_panel.hpp"
 #include "gui/model_view.hpp"
@@ -56,7 +57,9 @@ QString firstDroppedMesh(const QMimeData* mime)
         if (!url.isLocalFile()) continue;
         const QString path = url.toLocalFile();
         const QString suffix = QFileInfo(path).suffix().toLower();
-        if (MainWindow::meshSuffixes().contains(suffix) || suffix == QLatin1String("fresa")) return path;
+        if (MainWindow::meshSuffixes().contains(suffix) || MainWindow::characterSuffixes().contains(suffix) ||
+            suffix == QLatin1String("fresa"))
+            return path;
     }
     return {};
 }
@@ -100,6 +103,7 @@ std::string jobFingerprint(const JobOutcome& outcome)
 const char* MainWindow::workspaceName(Workspace workspace)
 {
     switch (workspace) {
+    case Workspace::Compose: return "compose";
     case Workspace::Model: return "model";
     case Workspace::Plan: return "plan";
     case Workspace::Toolpaths: return "toolpaths";
@@ -125,13 +129,23 @@ const QStringList& MainWindow::meshSuffixes()
     return suffixes;
 }
 
+const QStringList& MainWindow::characterSuffixes()
+{
+    static const QStringList suffixes{QStringLiteral("gltf"), QStringLiteral("glb"), QStringLiteral("fbx"),
+                                      QStringLiteral("x"), QStringLiteral("dae")};
+    return suffixes;
+}
+
+bool MainWindow::isCharacterFile(const QString& path) { return characterSuffixes().contains(QFileInfo(path).suffix().toLower()); }
+
 MainWindow::MainWindow(bool interactive, QWidget* parent)
     : QMainWindow(parent), interactive_(interactive), view_(new ModelView(this)), panel_(new CheckPanel(this)),
       dock_(new QDockWidget(tr("Mesh check"), this)), planPanel_(new PlanPanel(this)),
       planDock_(new QDockWidget(tr("Plan"), this)), jobPanel_(new JobPanel(findResources(resourcesError_), this)),
       jobDock_(new QDockWidget(tr("Toolpaths"), this)), simulatePanel_(new SimulatePanel(view_, this)),
       simulateDock_(new QDockWidget(tr("Simulate"), this)), machinePanel_(new MachinePanel(interactive, this)),
-      machineDock_(new QDockWidget(tr("Machine"), this)), progress_(new ProgressWidget(this)), statusFile_(new QLabel(this)),
+      machineDock_(new QDockWidget(tr("Machine"), this)), composePanel_(new ComposePanel(view_, this)),
+      composeDock_(new QDockWidget(tr("Compose"), this)), progress_(new ProgressWidget(this)), statusFile_(new QLabel(this)),
       undo_(new QUndoStack(this))
 {
     setWindowTitle(QStringLiteral("Fresa[*]"));
@@ -169,6 +183,12 @@ MainWindow::MainWindow(bool interactive, QWidget* parent)
     addDockWidget(Qt::RightDockWidgetArea, machineDock_);
     machineDock_->setMinimumWidth(360);
     tabifyDockWidget(simulateDock_, machineDock_);
+    composeDock_->setObjectName(QStringLiteral("composeDock"));
+    composeDock_->setWidget(composePanel_);
+    composeDock_->setAllowedAreas(Qt::LeftDockWidgetArea | Qt::RightDockWidgetArea);
+    addDockWidget(Qt::RightDockWidgetArea, composeDock_);
+    composeDock_->setMinimumWidth(320);
+    tabifyDockWidget(machineDock_, composeDock_);
     dock_->raise();
     // The raised dock is the workspace: its scene is the one the 3D view draws.
     connect(dock_, &QDockWidget::visibilityChanged, this, [this](bool visible) {
@@ -194,6 +214,29 @@ MainWindow::MainWindow(bool interactive, QWidget* parent)
     connect(machineDock_, &QDockWidget::visibilityChanged, this, [this](bool visible) {
         if (visible) workspaceShown(Workspace::Machine);
     });
+    connect(composeDock_, &QDockWidget::visibilityChanged, this, [this](bool visible) {
+        if (!visible) return;
+        view_->setScene(ModelView::Scene::Compose);
+        workspaceShown(Workspace::Compose);
+    });
+    // Compose: its long steps in the status bar, its errors as dialogs, its fabrication mesh
+    // into the Plan workspace.
+    connect(composePanel_, &ComposePanel::progressStarted, this,
+            [this](std::shared_ptr<QtProgress> progress, const QString& what) { progress_->track(std::move(progress), what); });
+    connect(composePanel_, &ComposePanel::progressEnded, progress_, &ProgressWidget::finish);
+    const auto composeError = [this](const QString& title) {
+        return [this, title](const QString& message) {
+            statusBar()->showMessage(title, 8000);
+            if (interactive_) QMessageBox::critical(this, title, message);
+        };
+    };
+    connect(composePanel_, &ComposePanel::loadFailed, this, composeError(tr("Cannot load the character")));
+    connect(composePanel_, &ComposePanel::composeFailed, this, composeError(tr("Composition failed")));
+    connect(composePanel_, &ComposePanel::sendFailed, this, composeError(tr("Cannot make the fabrication mesh")));
+    connect(composePanel_, &ComposePanel::queueFailed, this,
+            [this](const QString& message) { statusBar()->showMessage(message, 8000); });
+    connect(composePanel_, &ComposePanel::sendToPlanReady, this,
+            [this](std::shared_ptr<const core::Mesh> mesh, const QString& name) { showComposedModel(*mesh, name); });
     // The Simulate workspace's verification shows its progress (and Cancel) in the status bar.
     connect(simulatePanel_, &SimulatePanel::progressStarted, this,
             [this](std::shared_ptr<QtProgress> progress, const QString& what) { progress_->track(std::move(progress), what); });
@@ -311,8 +354,9 @@ void MainWindow::createActions()
     modeBar_->setToolButtonStyle(Qt::ToolButtonTextOnly);
     auto* modes = new QActionGroup(this);
     modes->setExclusive(true);
-    const char* const modeTitles[workspaceCount] = {"Model", "Plan", "Toolpaths", "Simulate", "Machine"};
+    const char* const modeTitles[workspaceCount] = {"Compose", "Model", "Plan", "Toolpaths", "Simulate", "Machine"};
     const char* const modeTips[workspaceCount] = {
+        "Remove, detach and replace parts of rigged characters, then send the figurine to the plan",
         "Open a model, check it and see it in its stock",
         "Choose the rotation axis, segment the model into charts and order the setups",
         "Make the roughing, finishing and rotary toolpaths and export the job folder",
@@ -333,7 +377,7 @@ void MainWindow::createActions()
         modes->addAction(a);
         modeActions_[static_cast<std::size_t>(i)] = a;
     }
-    modeActions_[0]->setChecked(true);
+    modeActions_[static_cast<std::size_t>(Workspace::Model)]->setChecked(true);
 
     QMenu* view = menuBar()->addMenu(tr("&View"));
     QAction* fit = view->addAction(tr("&Fit"), view_, &ModelView::fit);
@@ -388,6 +432,7 @@ void MainWindow::createActions()
     view->addAction(jobDock_->toggleViewAction());
     view->addAction(simulateDock_->toggleViewAction());
     view->addAction(machineDock_->toggleViewAction());
+    view->addAction(composeDock_->toggleViewAction());
 
     QMenu* help = menuBar()->addMenu(tr("&Help"));
     help->addAction(tr("&About Fresa"), this, &MainWindow::showAbout);
@@ -399,10 +444,13 @@ void MainWindow::showOpenDialog()
     QSettings settings;
     const QString dir = settings.value(QStringLiteral("lastDirectory")).toString();
     // Upper-case variants too: file dialogs match patterns case-sensitively on Linux.
-    const QString filter = tr("Meshes and projects (*.stl *.obj *.ply *.off *.3mf *.fresa *.STL *.OBJ *.PLY *.OFF *.3MF *.FRESA);;"
+    const QString filter = tr("Meshes, projects and characters (*.stl *.obj *.ply *.off *.3mf *.fresa *.gltf *.glb *.fbx *.x "
+                              "*.dae *.STL *.OBJ *.PLY *.OFF *.3MF *.FRESA *.GLTF *.GLB *.FBX *.X *.DAE);;"
                               "Meshes (*.stl *.obj *.ply *.off *.3mf *.STL *.OBJ *.PLY *.OFF *.3MF);;"
-                              "Fresa projects (*.fresa);;All files (*)");
-    const QString path = QFileDialog::getOpenFileName(this, tr("Open mesh or project"), dir, filter);
+                              "Fresa projects (*.fresa);;"
+                              "Rigged characters for Compose (*.gltf *.glb *.fbx *.x *.dae *.GLTF *.GLB *.FBX *.X *.DAE);;"
+                              "All files (*)");
+    const QString path = QFileDialog::getOpenFileName(this, tr("Open mesh, project or character"), dir, filter);
     if (path.isEmpty()) return;
     settings.setValue(QStringLiteral("lastDirectory"), QFileInfo(path).absolutePath());
     openFile(path);
@@ -412,6 +460,11 @@ void MainWindow::openFile(const QString& path)
 {
     if (isProjectFile(path)) {
         openProject(path);
+        return;
+    }
+    if (isCharacterFile(path)) {  // a rigged character goes to the Compose workspace
+        setWorkspace(Workspace::Compose);
+        composePanel_->loadCharacter(QFileInfo(path).absoluteFilePath());
         return;
     }
     restore_.reset();  // a mesh opened by hand ends any project restore in progress
@@ -500,6 +553,7 @@ void MainWindow::setWorkspace(Workspace workspace)
                         : workspace == Workspace::Toolpaths ? jobDock_
                         : workspace == Workspace::Simulate  ? simulateDock_
                         : workspace == Workspace::Machine   ? machineDock_
+                        : workspace == Workspace::Compose   ? composeDock_
                                                             : dock_;
     dock->show();
     dock->raise();
@@ -512,7 +566,24 @@ void MainWindow::setWorkspace(Workspace workspace)
     view_->setScene(workspace == Workspace::Plan        ? ModelView::Scene::Plan
                     : workspace == Workspace::Toolpaths ? ModelView::Scene::Toolpaths
                     : workspace == Workspace::Simulate  ? ModelView::Scene::Simulate
+                    : workspace == Workspace::Compose   ? ModelView::Scene::Compose
                                                         : ModelView::Scene::Model);
+}
+
+void MainWindow::showComposedModel(const core::Mesh& mesh, const QString& name)
+{
+    if (loader_.busy()) {  // the file being read would replace the composed model when it arrives
+        statusBar()->showMessage(tr("A model is still loading: send the composed figurine again when it is shown"), 8000);
+        return;
+    }
+    restore_.reset();
+    auto model = std::make_shared<LoadedModel>();
+    model->path = name.endsWith(QStringLiteral(".stl"), Qt::CaseInsensitive) ? name : name + QStringLiteral(".stl");
+    model->mesh = mesh;
+    model->report = core::checkMesh(model->mesh);
+    onLoaded(model);
+    setWorkspace(Workspace::Plan);
+    statusBar()->showMessage(tr("%1 from the Compose workspace: plan it, or save it with the project").arg(model->path), 8000);
 }
 
 void MainWindow::dropPlan()

@@ -28,6 +28,7 @@ class QMenu;
 namespace fresa::app {
 
 class CheckPanel;
+class ComposePanel;
 class JobPanel;
 class MachinePanel;
 class ModelView;
@@ -43,7 +44,8 @@ public:
     explicit MainWindow(bool interactive = true, QWidget* parent = nullptr);
     ~MainWindow() override;
 
-    /// Starts loading `path` (asynchronously): a mesh, or a `.fresa` project (openProject).
+    /// Starts loading `path` (asynchronously): a mesh, a `.fresa` project (openProject), or a
+    /// rigged character (characterSuffixes), which goes to the Compose workspace.
     /// The current model stays until it succeeds.
     void openFile(const QString& path);
     /// Opens a project (cli/project.hpp): its parameters go into the panels at once (not
@@ -68,14 +70,18 @@ public:
 
     /// Mesh file extensions the readers accept (lower case, without dot).
     static const QStringList& meshSuffixes();
+    /// Rigged-character extensions the Compose workspace loads (gltf, glb, fbx, x, dae).
+    static const QStringList& characterSuffixes();
+    static bool isCharacterFile(const QString& path);
 
     /// The workspaces, in flow order (the mode bar's order); each raises its dock and picks
     /// the view's scene (Machine keeps the scene on screen: the toolpaths when there are some).
-    enum class Workspace { Model, Plan, Toolpaths, Simulate, Machine };
-    static constexpr int workspaceCount = 5;
+    /// Compose comes first: a designer composes a figurine, then it is planned like any model.
+    enum class Workspace { Compose, Model, Plan, Toolpaths, Simulate, Machine };
+    static constexpr int workspaceCount = 6;
     void setWorkspace(Workspace workspace);
     Workspace workspace() const { return workspace_; }
-    /// "model", "plan", "toolpaths", "simulate", "machine".
+    /// "compose", "model", "plan", "toolpaths", "simulate", "machine".
     static const char* workspaceName(Workspace workspace);
     static std::optional<Workspace> workspaceFromName(const std::string& name);
     PlanPanel* planPanel() const { return planPanel_; }
@@ -88,6 +94,11 @@ public:
     JobPanel* jobPanel() const { return jobPanel_; }
     MachinePanel* machinePanel() const { return machinePanel_; }
     SimulatePanel* simulatePanel() const { return simulatePanel_; }
+    ComposePanel* composePanel() const { return composePanel_; }
+    /// Shows `mesh` (the Compose workspace's fabrication mesh) as the model, named `name`
+    /// (".stl" added), as if it had been opened: a new project starts; the Plan workspace
+    /// is raised. Nothing is written to disk.
+    void showComposedModel(const core::Mesh& mesh, const QString& name);
     CheckPanel* checkPanel() const { return panel_; }
     /// The model on screen (after a units choice, rescaled), or null.
     std::shared_ptr<const LoadedModel> model() const { return model_; }
@@ -187,6 +198,8 @@ private:
     QDockWidget* simulateDock_;
     MachinePanel* machinePanel_;
     QDockWidget* machineDock_;
+    ComposePanel* composePanel_;
+    QDockWidget* composeDock_;
     QAction* exportAction_ = nullptr;
     ProgressWidget* progress_;
     QLabel* statusFile_;

@@ -9,6 +9,7 @@
 
 #include "fresa/core/error.hpp"
 
+#include <QMouseEvent>
 #include <QResizeEvent>
 #include <QSurfaceFormat>
 #include <QTimer>
@@ -57,6 +58,7 @@
 #include <vtkCellPicker.h>
 #include <vtkCommand.h>
 #include <vtkStaticCellLocator.h>
+#include <vtkBillboardTextActor3D.h>
 
 #include <algorithm>
 #include <array>
@@ -232,6 +234,34 @@ struct ModelView::Impl {
     double jobBounds[6] = {-1, 1, -1, 1, -1, 1};
     std::string jobSizeText;
     bool saliencyColouring = false;
+
+    // The Compose scene: per figure a surface actor (main renderer) and skeleton actors (the
+    // overlay renderer, layer 1, sharing the camera, so the bones show through the surface).
+    struct ComposeActors {
+        vtkSmartPointer<vtkActor> surface, joints, bones;
+        vtkSmartPointer<vtkBillboardTextActor3D> label;
+        double offset = 0.0;  ///< view offset along X
+    };
+    std::vector<ComposeFigure> composeData;
+    std::vector<ComposeActors> composeActors;
+    vtkNew<vtkRenderer> overlay;
+    vtkNew<vtkPolyDataMapper> highlightJointMapper;
+    vtkNew<vtkActor> highlightJoint;
+    vtkNew<vtkPolyDataMapper> highlightBoneMapper;
+    vtkNew<vtkActor> highlightBones;
+    vtkNew<vtkLookupTable> selectColours;
+    vtkNew<vtkScalarBarActor> composeBar;
+    ComposeColouring composeColouring = ComposeColouring::Select;
+    int highlightFigure = -1, highlightJointIndex = -1;
+    double composeBounds[6] = {-1, 1, -1, 1, -1, 1};
+    std::string composeSizeText;
+    int pressX = 0, pressY = 0;  ///< Qt widget pixels of the left button press
+    bool pressed = false;
+    void setupComposeScene();
+    void buildCompose();
+    void buildComposeHighlight();
+    bool showingCompose() const { return scene == Scene::Compose; }
+
     Scene scene = Scene::Model;
     double planBounds[6] = {-1, 1, -1, 1, -1, 1};
     std::string modelSizeText, planSizeText;
@@ -266,8 +296,12 @@ struct ModelView::Impl {
         return !showingSim() && !showingJob() &&
                (scene == Scene::Plan || scene == Scene::Toolpaths || scene == Scene::Simulate) && hasPlan;
     }
-    /// 0 nothing, 1 model, 2 plan, 3 job, 4 simulation: what the view draws now.
-    int shown() const { return showingSim() ? 4 : showingJob() ? 3 : showingPlan() ? 2 : hasModel ? 1 : 0; }
+    /// 0 nothing, 1 model, 2 plan, 3 job, 4 simulation, 5 compose: what the view draws now.
+    int shown() const
+    {
+        if (showingCompose()) return composeData.empty() ? 0 : 5;
+        return showingSim() ? 4 : showingJob() ? 3 : showingPlan() ? 2 : hasModel ? 1 : 0;
+    }
     void updatePlanColouring();
     void setupOverlay(Kind kind, Colour colour, const char* label);
     void updateVisibility();
@@ -371,6 +405,7 @@ void ModelView::Impl::setupScene()
     setupSimulateScene();
     setupPreview();
     setupBrush();
+    setupComposeScene();
 
     emptyHint->SetInput("Open a mesh: File > Open (Ctrl+O), or drop a file here");
     styleText(emptyHint->GetTextProperty(), 20, Colour{235, 238, 242});
@@ -981,13 +1016,27 @@ void ModelView::Impl::updateVisibility()
     const bool plan = showingPlan();
     const bool jobShown = showingJob();
     const bool sim = showingSim();
+    const bool compose = showingCompose();
     // The model as read is the Model scene's: the simulation draws the part in the stock frame.
     for (Overlay& o : overlays) {
-        const bool show = hasModel && !plan && !jobShown && !sim && problemsVisible && o.count > 0;
+        const bool show = hasModel && !plan && !jobShown && !sim && !compose && problemsVisible && o.count > 0;
         o.actor->SetVisibility(show);
         o.legend->SetVisibility(show);
     }
-    model->SetVisibility(hasModel && !plan && !jobShown && !sim);
+    model->SetVisibility(hasModel && !plan && !jobShown && !sim && !compose);
+    for (ComposeActors& a : composeActors) {
+        a.surface->SetVisibility(compose);
+        a.joints->SetVisibility(compose);
+        a.bones->SetVisibility(compose);
+        a.label->SetVisibility(compose);
+    }
+    const bool highlighted = compose && highlightFigure >= 0 && highlightJointIndex >= 0;
+    highlightJoint->SetVisibility(highlighted);
+    highlightBones->SetVisibility(highlighted);
+    bool composeScalars = false;
+    for (const ComposeFigure& f : composeData) composeScalars = composeScalars || !f.scalar.empty();
+    composeBar->SetVisibility(compose && composeScalars);
+
     for (vtkActor* a : {planActor.Get(), axisActor.Get(), stockSurfaceActor.Get(), stockWireActor.Get()})
         a->SetVisibility(plan);
     for (vtkActor* a : {jobModelActor.Get(), pathActor.Get(), linkActor.Get(), rapidActor.Get(), jobStockActor.Get()})
@@ -1012,9 +1061,17 @@ void ModelView::Impl::updateVisibility()
     brushCursor->SetVisibility(brushing() && cursorShown);
     const std::string simSizeText = "stock \u00d8" + fixed(simDiameter, 1) + " x " + fixed(simLength, 1) + " mm";
     sizeHint->SetText(vtkCornerAnnotation::LowerRight,
-                      (sim ? simSizeText : jobShown ? jobSizeText : plan ? planSizeText : modelSizeText).c_str());
-    sizeHint->SetVisibility(hasModel || plan || jobShown || sim);
-    emptyHint->SetVisibility(!hasModel && !plan && !jobShown && !sim);
+                      (compose ? composeSizeText
+                       : sim   ? simSizeText
+                       : jobShown ? jobSizeText
+                       : plan     ? planSizeText
+                                  : modelSizeText)
+                          .c_str());
+    const bool composeShown = compose && !composeData.empty();
+    sizeHint->SetVisibility(compose ? composeShown : hasModel || plan || jobShown || sim);
+    emptyHint->SetInput(compose ? "Load a character in the Compose panel"
+                                : "Open a mesh: File > Open (Ctrl+O), or drop a file here");
+    emptyHint->SetVisibility(compose ? !composeShown : !hasModel && !plan && !jobShown && !sim);
     layoutLegend();
 }
 
@@ -1295,6 +1352,7 @@ void ModelView::setEdgesVisible(bool visible)
     d_->jobModelActor->GetProperty()->SetEdgeVisibility(visible);
     d_->simPartActor->GetProperty()->SetEdgeVisibility(visible);
     d_->simStockActor->GetProperty()->SetEdgeVisibility(visible);
+    for (auto& a : d_->composeActors) a.surface->GetProperty()->SetEdgeVisibility(visible);
     d_->render();
 }
 
@@ -1310,7 +1368,11 @@ void ModelView::fit()
     const int shown = d_->shown();
     if (shown == 0) return;
     // Fit to the model (and the stock), not to the overlays or the text: ResetCamera(bounds).
-    double* bounds = shown == 4 ? d_->simBounds : shown == 3 ? d_->jobBounds : shown == 2 ? d_->planBounds : d_->bounds;
+    double* bounds = shown == 5   ? d_->composeBounds
+                     : shown == 4 ? d_->simBounds
+                     : shown == 3 ? d_->jobBounds
+                     : shown == 2 ? d_->planBounds
+                                  : d_->bounds;
     double withStock[6];
     if (shown == 1 && d_->previewShown()) {
         // The model and the stock drawn around it.
@@ -1801,6 +1863,341 @@ void ModelView::clearBrush()
     }
     d_->queueRender();
     Q_EMIT brushPainted(0, b.faceCount());
+}
+
+// --- The Compose scene -------------------------------------------------------------------
+
+void ModelView::Impl::setupComposeScene()
+{
+    // Skeletons in an overlay layer with the main camera: always on top of the surfaces.
+    window->SetNumberOfLayers(std::max(2, window->GetNumberOfLayers()));
+    overlay->SetLayer(1);
+    overlay->SetActiveCamera(renderer->GetActiveCamera());
+    overlay->InteractiveOff();
+    window->AddRenderer(overlay);
+
+    // Select values (seed Fig. 4.6): 0 (discarded) slate blue -> 1 (kept) the model's clay.
+    selectColours->SetNumberOfTableValues(256);
+    for (int i = 0; i < 256; ++i) {
+        const double t = i / 255.0;
+        selectColours->SetTableValue(i, 0.32 + t * (0.86 - 0.32), 0.42 + t * (0.80 - 0.42), 0.72 + t * (0.70 - 0.72),
+                                     1.0);
+    }
+    selectColours->SetTableRange(0.0, 1.0);
+    composeBar->SetLookupTable(selectColours);
+    composeBar->SetTitle("select value");
+    composeBar->SetNumberOfLabels(3);
+    composeBar->SetLabelFormat("%.1f");
+    composeBar->SetMaximumWidthInPixels(70);
+    composeBar->SetMaximumHeightInPixels(260);
+    composeBar->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
+    composeBar->SetPosition(0.90, 0.30);
+    composeBar->SetWidth(0.08);
+    composeBar->SetHeight(0.45);
+    composeBar->VisibilityOff();
+    renderer->AddViewProp(composeBar);
+
+    highlightJoint->SetMapper(highlightJointMapper);
+    vtkProperty* hj = highlightJoint->GetProperty();
+    hj->SetColor(1.0, 0.85, 0.10);
+    hj->SetPointSize(17.0);
+    hj->RenderPointsAsSpheresOn();
+    highlightJoint->VisibilityOff();
+    highlightJoint->PickableOff();
+    overlay->AddActor(highlightJoint);
+    highlightBones->SetMapper(highlightBoneMapper);
+    vtkProperty* hb = highlightBones->GetProperty();
+    hb->SetColor(1.0, 0.85, 0.10);
+    hb->SetLineWidth(4.0);
+    hb->LightingOff();
+    highlightBones->VisibilityOff();
+    highlightBones->PickableOff();
+    overlay->AddActor(highlightBones);
+
+    // A click (not a drag) on the GL widget picks the nearest joint: ModelView::eventFilter
+    // watches the Qt mouse events (the camera style still gets them all).
+    widget->installEventFilter(owner);
+}
+
+bool ModelView::eventFilter(QObject* watched, QEvent* event)
+{
+    if (watched != d_->widget || !d_->showingCompose() || d_->composeData.empty()) return QWidget::eventFilter(watched, event);
+    if (event->type() != QEvent::MouseButtonPress && event->type() != QEvent::MouseButtonRelease)
+        return QWidget::eventFilter(watched, event);
+    const auto* mouse = static_cast<QMouseEvent*>(event);
+    if (mouse->button() != Qt::LeftButton) return QWidget::eventFilter(watched, event);
+    const QPoint at = mouse->pos();
+    if (event->type() == QEvent::MouseButtonPress) {
+        d_->pressed = true;
+        d_->pressX = at.x();
+        d_->pressY = at.y();
+    } else if (d_->pressed) {
+        d_->pressed = false;
+        if (std::abs(at.x() - d_->pressX) <= 4 && std::abs(at.y() - d_->pressY) <= 4) {  // else a drag: the camera's
+            // Qt pixels from the top left -> VTK display pixels from the bottom left.
+            const double ratio = d_->widget->devicePixelRatioF();
+            const int x = static_cast<int>(std::lround(at.x() * ratio));
+            const int y = static_cast<int>(std::lround((d_->widget->height() - 1 - at.y()) * ratio));
+            if (const auto hit = pickComposeJoint(x, y)) Q_EMIT composeJointPicked(hit->first, hit->second);
+        }
+    }
+    return QWidget::eventFilter(watched, event);  // never consumed: the camera still turns
+}
+
+namespace {
+
+/// Points (one vertex cell each) and lines from each joint to its parent.
+vtkSmartPointer<vtkPolyData> skeletonPoints(const std::vector<core::Vec3>& joints, const std::vector<int>& only = {})
+{
+    vtkNew<vtkPoints> points;
+    vtkNew<vtkCellArray> verts;
+    const auto add = [&](std::size_t j) {
+        const vtkIdType id = points->InsertNextPoint(joints[j].x(), joints[j].y(), joints[j].z());
+        verts->InsertNextCell(1, &id);
+    };
+    if (only.empty())
+        for (std::size_t j = 0; j < joints.size(); ++j) add(j);
+    else
+        for (const int j : only) add(static_cast<std::size_t>(j));
+    auto data = vtkSmartPointer<vtkPolyData>::New();
+    data->SetPoints(points);
+    data->SetVerts(verts);
+    return data;
+}
+
+/// Bones of the joints with keep[j] (all when empty): a line from each to its parent.
+vtkSmartPointer<vtkPolyData> skeletonBones(const std::vector<core::Vec3>& joints, const std::vector<int>& parents,
+                                           const std::vector<char>& keep = {})
+{
+    vtkNew<vtkPoints> points;
+    for (const core::Vec3& p : joints) points->InsertNextPoint(p.x(), p.y(), p.z());
+    vtkNew<vtkCellArray> lines;
+    for (std::size_t j = 0; j < joints.size() && j < parents.size(); ++j) {
+        const int parent = parents[j];
+        if (parent < 0 || static_cast<std::size_t>(parent) >= joints.size()) continue;
+        if (!keep.empty() && !keep[j]) continue;
+        const vtkIdType ids[2] = {static_cast<vtkIdType>(parent), static_cast<vtkIdType>(j)};
+        lines->InsertNextCell(2, ids);
+    }
+    auto data = vtkSmartPointer<vtkPolyData>::New();
+    data->SetPoints(points);
+    data->SetLines(lines);
+    return data;
+}
+
+} // namespace
+
+void ModelView::Impl::buildCompose()
+{
+    for (ComposeActors& a : composeActors) {
+        renderer->RemoveActor(a.surface);
+        overlay->RemoveActor(a.joints);
+        overlay->RemoveActor(a.bones);
+        overlay->RemoveViewProp(a.label);
+    }
+    composeActors.clear();
+    vtkLookupTable* colours = composeColouring == ComposeColouring::Select ? selectColours.Get() : heat.Get();
+    composeBar->SetLookupTable(colours);
+
+    core::BoundingBox all;
+    double nextMin = 0.0;
+    double largest = 0.0;
+    std::vector<core::BoundingBox> boxes;
+    for (const ComposeFigure& f : composeData) {
+        core::BoundingBox box = f.mesh.bounds();
+        for (const core::Vec3& j : f.joints) box.extend(j);
+        if (!box.valid()) box.extend(core::Vec3::Zero());
+        boxes.push_back(box);
+        largest = std::max(largest, box.size().maxCoeff());
+    }
+    const double gap = 0.2 * (largest > 0 ? largest : 1.0);
+    for (std::size_t i = 0; i < composeData.size(); ++i) {
+        const ComposeFigure& f = composeData[i];
+        ComposeActors a;
+        a.offset = i == 0 ? 0.0 : nextMin - boxes[i].min.x();
+        nextMin = boxes[i].max.x() + a.offset + gap;
+        all.extend(boxes[i].min + core::Vec3(a.offset, 0, 0));
+        all.extend(boxes[i].max + core::Vec3(a.offset, 0, 0));
+
+        auto surface = toPolyData(f.mesh);
+        vtkNew<vtkUnsignedCharArray> rgba;
+        rgba->SetName("ComposeColours");
+        rgba->SetNumberOfComponents(4);
+        rgba->SetNumberOfTuples(static_cast<vtkIdType>(f.mesh.vertexCount()));
+        for (std::size_t v = 0; v < f.mesh.vertexCount(); ++v) {
+            double c[3] = {0.86, 0.80, 0.70};
+            if (v < f.scalar.size()) colours->GetColor(std::clamp(f.scalar[v], 0.0, 1.0), c);
+            const double alpha = v < f.opacity.size() ? std::clamp(f.opacity[v], 0.0, 1.0) : 1.0;
+            const unsigned char t[4] = {static_cast<unsigned char>(std::lround(255 * c[0])),
+                                        static_cast<unsigned char>(std::lround(255 * c[1])),
+                                        static_cast<unsigned char>(std::lround(255 * c[2])),
+                                        static_cast<unsigned char>(std::lround(255 * alpha))};
+            rgba->SetTypedTuple(static_cast<vtkIdType>(v), t);
+        }
+        surface->GetPointData()->AddArray(rgba);
+        vtkNew<vtkPolyDataNormals> n;
+        n->SetInputData(surface);
+        n->ConsistencyOff();
+        n->AutoOrientNormalsOff();
+        n->SplittingOff();
+        n->Update();
+        vtkNew<vtkPolyDataMapper> mapper;
+        auto shaded = vtkSmartPointer<vtkPolyData>::New();
+        shaded->ShallowCopy(n->GetOutput());
+        mapper->SetInputData(shaded);
+        mapper->SetScalarModeToUsePointFieldData();
+        mapper->SelectColorArray("ComposeColours");
+        mapper->SetColorModeToDirectScalars();
+        mapper->ScalarVisibilityOn();
+        a.surface = vtkSmartPointer<vtkActor>::New();
+        a.surface->SetMapper(mapper);
+        vtkProperty* p = a.surface->GetProperty();
+        p->SetAmbient(0.12);
+        p->SetDiffuse(0.85);
+        p->SetSpecular(0.15);
+        p->SetSpecularPower(25.0);
+        p->SetEdgeColor(0.42, 0.39, 0.35);
+        p->SetEdgeVisibility(model->GetProperty()->GetEdgeVisibility());
+        a.surface->SetPosition(a.offset, 0, 0);
+        renderer->AddActor(a.surface);
+
+        vtkNew<vtkPolyDataMapper> jointMapper;
+        jointMapper->SetInputData(skeletonPoints(f.joints));
+        a.joints = vtkSmartPointer<vtkActor>::New();
+        a.joints->SetMapper(jointMapper);
+        a.joints->GetProperty()->SetColor(0.25, 0.85, 1.0);
+        a.joints->GetProperty()->SetPointSize(9.0);
+        a.joints->GetProperty()->RenderPointsAsSpheresOn();
+        a.joints->SetPosition(a.offset, 0, 0);
+        a.joints->PickableOff();
+        overlay->AddActor(a.joints);
+        vtkNew<vtkPolyDataMapper> boneMapper;
+        boneMapper->SetInputData(skeletonBones(f.joints, f.parents));
+        a.bones = vtkSmartPointer<vtkActor>::New();
+        a.bones->SetMapper(boneMapper);
+        a.bones->GetProperty()->SetColor(0.85, 0.95, 1.0);
+        a.bones->GetProperty()->SetLineWidth(2.0);
+        a.bones->GetProperty()->LightingOff();
+        a.bones->SetPosition(a.offset, 0, 0);
+        a.bones->PickableOff();
+        overlay->AddActor(a.bones);
+
+        a.label = vtkSmartPointer<vtkBillboardTextActor3D>::New();
+        a.label->SetInput(f.label.c_str());
+        const core::Vec3 top = boxes[i].centre();
+        a.label->SetPosition(top.x() + a.offset, top.y(), top.z());
+        a.label->SetDisplayOffset(0, 0);
+        styleText(a.label->GetTextProperty(), 16, Colour{240, 240, 240});
+        a.label->GetTextProperty()->SetJustificationToCentered();
+        a.label->GetTextProperty()->SetBackgroundColor(0.10, 0.11, 0.13);
+        a.label->GetTextProperty()->SetBackgroundOpacity(0.55);
+        overlay->AddViewProp(a.label);
+        composeActors.push_back(a);
+    }
+    if (all.valid()) {
+        for (int k = 0; k < 3; ++k) {
+            composeBounds[2 * k] = all.min[k];
+            composeBounds[2 * k + 1] = all.max[k];
+        }
+        const core::Vec3 size = all.size();
+        composeSizeText = std::to_string(composeData.size()) + (composeData.size() == 1 ? " character" : " characters") +
+                          "   X " + fixed(size.x(), 2) + "  Y " + fixed(size.y(), 2) + "  Z " + fixed(size.z(), 2);
+    }
+    buildComposeHighlight();
+}
+
+void ModelView::Impl::buildComposeHighlight()
+{
+    if (highlightFigure < 0 || static_cast<std::size_t>(highlightFigure) >= composeData.size() ||
+        highlightJointIndex < 0 ||
+        static_cast<std::size_t>(highlightJointIndex) >= composeData[std::size_t(highlightFigure)].joints.size()) {
+        highlightFigure = highlightJointIndex = -1;
+        return;
+    }
+    const ComposeFigure& f = composeData[static_cast<std::size_t>(highlightFigure)];
+    // The subtree of the joint: its bones (to the parent) move with it.
+    std::vector<char> keep(f.joints.size(), 0);
+    for (std::size_t j = 0; j < f.joints.size(); ++j) {
+        int k = static_cast<int>(j);
+        for (std::size_t steps = 0; k >= 0 && steps <= f.joints.size(); ++steps) {
+            if (k == highlightJointIndex) {
+                keep[j] = 1;
+                break;
+            }
+            k = static_cast<std::size_t>(k) < f.parents.size() ? f.parents[static_cast<std::size_t>(k)] : -1;
+        }
+    }
+    keep[static_cast<std::size_t>(highlightJointIndex)] = 0;  // its own bone goes to the parent, outside the part
+    highlightJointMapper->SetInputData(skeletonPoints(f.joints, {highlightJointIndex}));
+    highlightBoneMapper->SetInputData(skeletonBones(f.joints, f.parents, keep));
+    const double offset = composeActors[static_cast<std::size_t>(highlightFigure)].offset;
+    highlightJoint->SetPosition(offset, 0, 0);
+    highlightBones->SetPosition(offset, 0, 0);
+}
+
+void ModelView::setComposeFigures(std::vector<ComposeFigure> figures, bool refit)
+{
+    const int was = d_->shown();
+    d_->composeData = std::move(figures);
+    d_->buildCompose();
+    d_->updateVisibility();
+    if (d_->showingCompose() && (refit || was != d_->shown())) fit();
+    else d_->render();
+}
+
+void ModelView::clearCompose() { setComposeFigures({}, true); }
+
+bool ModelView::hasCompose() const { return !d_->composeData.empty(); }
+
+int ModelView::composeFigureCount() const { return static_cast<int>(d_->composeData.size()); }
+
+void ModelView::setComposeColouring(ComposeColouring colouring, const std::string& title)
+{
+    d_->composeBar->SetTitle(title.c_str());
+    if (colouring != d_->composeColouring) {
+        d_->composeColouring = colouring;
+        d_->buildCompose();
+    }
+    d_->updateVisibility();
+    d_->render();
+}
+
+void ModelView::setComposeHighlight(int figure, int joint)
+{
+    d_->highlightFigure = figure;
+    d_->highlightJointIndex = joint;
+    d_->buildComposeHighlight();
+    d_->updateVisibility();
+    d_->render();
+}
+
+std::optional<std::pair<int, int>> ModelView::composeJointPixel(int figure, int joint)
+{
+    if (figure < 0 || static_cast<std::size_t>(figure) >= d_->composeData.size()) return std::nullopt;
+    const ComposeFigure& f = d_->composeData[static_cast<std::size_t>(figure)];
+    if (joint < 0 || static_cast<std::size_t>(joint) >= f.joints.size()) return std::nullopt;
+    const core::Vec3& p = f.joints[static_cast<std::size_t>(joint)];
+    d_->renderer->SetWorldPoint(p.x() + d_->composeActors[static_cast<std::size_t>(figure)].offset, p.y(), p.z(), 1.0);
+    d_->renderer->WorldToDisplay();
+    const double* q = d_->renderer->GetDisplayPoint();
+    return std::pair<int, int>{static_cast<int>(std::lround(q[0])), static_cast<int>(std::lround(q[1]))};
+}
+
+std::optional<std::pair<int, int>> ModelView::pickComposeJoint(int x, int y)
+{
+    if (!d_->showingCompose()) return std::nullopt;
+    std::optional<std::pair<int, int>> best;
+    double bestDistance = 14.0 * d_->widget->devicePixelRatioF();
+    for (std::size_t f = 0; f < d_->composeData.size(); ++f)
+        for (std::size_t j = 0; j < d_->composeData[f].joints.size(); ++j) {
+            const auto at = composeJointPixel(static_cast<int>(f), static_cast<int>(j));
+            const double distance = std::hypot(at->first - x, at->second - y);
+            if (distance < bestDistance) {
+                bestDistance = distance;
+                best = std::pair<int, int>{static_cast<int>(f), static_cast<int>(j)};
+            }
+        }
+    return best;
 }
 
 QImage ModelView::grabView()

@@ -19,6 +19,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace fresa::app {
@@ -80,7 +81,9 @@ public:
     /// (falls back to the model while there is no plan), the toolpaths of one setup
     /// (falls back to the plan, then the model, while there is no job), or the simulation
     /// (falls back to the toolpaths, the plan, then the model, until setSimulationStock).
-    enum class Scene { Model, Plan, Toolpaths, Simulate };
+    /// The Compose scene (setComposeFigures) stands alone: it shows the characters (or the
+    /// composed result) and none of the other scenes' geometry.
+    enum class Scene { Model, Plan, Toolpaths, Simulate, Compose };
     void setScene(Scene scene);
     /// Plan colouring: chart colours (false) or the saliency heat map with its scale (true).
     void setSaliencyColouring(bool saliency);
@@ -190,15 +193,58 @@ public:
     /// Removes all the paint (the computed values come back).
     void clearBrush();
 
+    // --- The Compose scene (seed chapter 4) --------------------------------------------------
+    /// One rigged character as the Compose scene draws it: its surface with per-vertex
+    /// colours and transparency (the select values of Fig. 4.6, a joint's weights) and its
+    /// skeleton over it (joints as spheres, bones as lines from each joint to its parent),
+    /// drawn in an overlay layer so the skeleton stays visible inside an opaque surface.
+    struct ComposeFigure {
+        core::Mesh mesh;                 ///< the surface in the character's frame and unit (posed or rest)
+        /// Per vertex in [0, 1], coloured through the scene's colour map (setComposeColouring);
+        /// empty: the model's clay colour.
+        std::vector<double> scalar;
+        /// Per vertex opacity in [0, 1] (values outside are clamped); empty: opaque.
+        std::vector<double> opacity;
+        std::vector<core::Vec3> joints;  ///< joint positions, same frame as the mesh
+        std::vector<int> parents;        ///< per joint: parent index, -1 for a root
+        std::string label;               ///< drawn above the figure
+    };
+    /// Shows `figures` side by side along X (figure 0 in its own frame, each next one moved
+    /// by the previous widths plus a gap: a view offset only, data frames are unchanged).
+    /// `refit`: fit the camera (when the Compose scene is shown). The highlight is kept when
+    /// it is still in range.
+    void setComposeFigures(std::vector<ComposeFigure> figures, bool refit);
+    void clearCompose();
+    bool hasCompose() const;
+    int composeFigureCount() const;
+    /// How the figures' scalars are coloured, with the scale's title: Select (discarded 0:
+    /// slate blue -> kept 1: clay) or Weight (heat map, 0 blue -> 1 red).
+    enum class ComposeColouring { Select, Weight };
+    void setComposeColouring(ComposeColouring colouring, const std::string& title);
+    /// Highlights joint `joint` of figure `figure` (a larger yellow sphere, its subtree's
+    /// bones in yellow); -1: none.
+    void setComposeHighlight(int figure, int joint);
+    /// The joint whose drawn sphere is nearest to display pixel (x, y) (VTK display
+    /// coordinates: device pixels from the bottom left), within 14 pixels; nullopt when none
+    /// or when the Compose scene is not shown. A left click (press and release within 4
+    /// pixels) in the Compose scene does this and emits composeJointPicked.
+    std::optional<std::pair<int, int>> pickComposeJoint(int x, int y);
+    /// The display pixel of joint `joint` of figure `figure` (for tests); nullopt out of range.
+    std::optional<std::pair<int, int>> composeJointPixel(int figure, int joint);
+
     /// Renders now and returns the view's pixels (for screenshots).
     QImage grabView();
 
 Q_SIGNALS:
     /// After every dab and clear: how many faces are painted, of how many.
     void brushPainted(std::size_t painted, std::size_t faces);
+    /// A joint was clicked in the Compose scene: figure index, joint index.
+    void composeJointPicked(int figure, int joint);
 
 protected:
     void resizeEvent(QResizeEvent* event) override;
+    /// Left clicks on the 3D widget in the Compose scene (pickComposeJoint).
+    bool eventFilter(QObject* watched, QEvent* event) override;
 
 private:
     struct Impl;

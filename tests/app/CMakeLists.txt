@@ -21,7 +21,8 @@ gtest_discover_tests(fresa_app_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300
 #    project save / reopen round trip, and the end-to-end open -> plan -> toolpaths ->
 #    simulate -> stream flow.
 add_executable(fresa_gui_workflow_tests ${CMAKE_CURRENT_SOURCE_DIR}/main_window_gui.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/project_gui.cpp ${CMAKE_CURRENT_SOURCE_DIR}/workflow_gui.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/project_gui.cpp ${CMAKE_CURRENT_SOURCE_DIR}/workflow_gui.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/compose_gui.cpp)
 target_link_libraries(fresa_gui_workflow_tests PRIVATE fresa_test_support fresa_gui)
 fresa_target_warnings(fresa_gui_workflow_tests)
 vtk_module_autoinit(TARGETS fresa_gui_workflow_tests MODULES ${VTK_LIBRARIES})

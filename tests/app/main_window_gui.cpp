@@ -1,19 +1,24 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // The Plan workspace in the real window (needs a display: ctest runs it under xvfb-run):
 // plan, legend, Cancel keeping the previous result, a new model dropping a stale plan.
+#include "gui/compose_panel.hpp"
 #include "gui/main_window.hpp"
+#include "gui/mesh_loader.hpp"
 #include "gui/model_view.hpp"
 #include "gui/plan_panel.hpp"
 
+#include "test_shapes.hpp"
 #include "test_support.hpp"
 #include "window_test_app.hpp"
 
+#include <QAction>
 #include <QApplication>
 #include <QElapsedTimer>
 #include <QPushButton>
 #include <QToolButton>
 #include <QTreeWidget>
 
+#include <filesystem>
 #include <functional>
 
 namespace fresa::app {
@@ -104,6 +109,38 @@ TEST(PlanWorkspace, PlansCancelsKeepingTheResultAndDropsItForANewModel)
     EXPECT_FALSE(view->hasPlan());
     EXPECT_EQ(legend->topLevelItemCount(), 0);
     EXPECT_TRUE(planButton->isEnabled());
+}
+
+TEST(ComposeWorkspace, ACharacterOpensInComposeAndAComposedFigurineGoesToPlan)
+{
+    const std::filesystem::path character = "/usr/share/assimp/models/X/Testwuson.X";
+    if (!std::filesystem::exists(character)) GTEST_SKIP() << character << " is missing (assimp-testmodels)";
+    app();
+    MainWindow window(/*interactive=*/false);
+    window.resize(1200, 800);
+    window.show();
+    Events events(window);
+    // The mode bar starts at Model; Compose comes before it.
+    auto* composeMode = window.findChild<QAction*>(QStringLiteral("workspace-compose"));
+    ASSERT_NE(composeMode, nullptr);
+    EXPECT_EQ(window.workspace(), MainWindow::Workspace::Model);
+    EXPECT_FALSE(composeMode->isChecked());
+    // A rigged character is not a mesh to plan: it opens in the Compose workspace.
+    window.openFile(QString::fromStdString(character.string()));
+    EXPECT_EQ(window.workspace(), MainWindow::Workspace::Compose);
+    EXPECT_TRUE(composeMode->isChecked());
+    ASSERT_TRUE(waitUntil([&] { return window.composePanel()->characterCount() == 1; }));
+    EXPECT_EQ(events.models, 0);
+    EXPECT_EQ(window.model(), nullptr);
+    // What Send to Plan delivers becomes the model, as if opened, in the Plan workspace.
+    const core::Mesh figurine = test::boxMesh(core::Vec3(0, 0, 0), core::Vec3(2, 3, 5));
+    window.showComposedModel(figurine, QStringLiteral("Testwuson_composed"));
+    ASSERT_TRUE(waitUntil([&] { return events.models == 1; }));
+    EXPECT_EQ(window.workspace(), MainWindow::Workspace::Plan);
+    ASSERT_NE(window.model(), nullptr);
+    EXPECT_TRUE(window.model()->path.endsWith(QStringLiteral("Testwuson_composed.stl")));
+    EXPECT_EQ(window.model()->mesh.faceCount(), figurine.faceCount());
+    EXPECT_TRUE(window.planPanel()->findChild<QPushButton*>(QStringLiteral("planButton"))->isEnabled());
 }
 
 } // namespace

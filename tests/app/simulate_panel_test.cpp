@@ -211,7 +211,8 @@ TEST(SimulatePanel, VerifiesOffTheUiThreadWithTheFiguresOfRunVerify)
     EXPECT_NE(text.find(direct.passed ? "PASSED" : "FAILED"), std::string::npos) << text;
     EXPECT_NE(text.find(fixed(direct.reachableWithinShare, 2) + " %"), std::string::npos) << text;
     EXPECT_NE(text.find(fixed(direct.maxGouge, 3) + " mm"), std::string::npos) << text;
-    EXPECT_NE(text.find(fixed(direct.leftoverArea, 1) + " mm²"), std::string::npos) << text;
+    EXPECT_NE(text.find(fixed(direct.realLeftoverArea, 1) + " mm²</b> missed"), std::string::npos) << text;
+    EXPECT_NE(text.find(fixed(direct.declaredLeftoverArea, 1) + " mm² on faces declared"), std::string::npos) << text;
     EXPECT_NE(text.find("Findings: <b>" + std::to_string(findings) + "</b>"), std::string::npos) << text;
     // The findings list and the deviation part in the view, one value per part vertex.
     auto* list = v.panel.findChild<QTreeWidget*>(QStringLiteral("findingList"));
