@@ -286,6 +286,32 @@ MainWindow::MainWindow(bool interactive, QWidget* parent)
         if (!connected) view_->hideToolMarker();
     });
     connect(&planWorker_, &PlanWorker::finished, this, &MainWindow::onPlanFinished);
+    // Plan workspace: the setups' stock and target (A.3.5), on demand, stepping through them.
+    connect(planPanel_, &PlanPanel::fabricationRequested, this, &MainWindow::startFabrication);
+    connect(planPanel_, &PlanPanel::setupPreviewSelected, this, &MainWindow::showSetupPreview);
+    connect(&setupWorker_, &SetupSequenceWorker::finished, this,
+            [this](const std::shared_ptr<SetupSequenceOutcome>& outcome) {
+                progress_->finish();
+                if (outcome->planId != planId_) return;  // of an earlier plan
+                fabrication_ = outcome;
+                planPanel_->showFabrication(*outcome);
+                statusBar()->showMessage(tr("%n setup(s) with their stock and target", nullptr,
+                                            static_cast<int>(outcome->fabrication.setups.size())),
+                                         8000);
+                Q_EMIT fabricationShown();
+            });
+    connect(&setupWorker_, &SetupSequenceWorker::failed, this, [this](const QString& message) {
+        progress_->finish();
+        planPanel_->clearFabrication(tr("Failed: %1").arg(message));
+        planPanel_->setFabricationRunning(false);
+        statusBar()->showMessage(tr("Computing the setups failed"), 8000);
+        if (interactive_) QMessageBox::critical(this, tr("Cannot compute the setups"), message);
+    });
+    connect(&setupWorker_, &SetupSequenceWorker::cancelled, this, [this] {
+        progress_->finish();
+        planPanel_->clearFabrication(tr("Cancelled."));
+        planPanel_->setFabricationRunning(false);
+    });
     connect(&planWorker_, &PlanWorker::failed, this, &MainWindow::onPlanFailed);
     connect(&planWorker_, &PlanWorker::cancelled, this, &MainWindow::onPlanCancelled);
 
@@ -590,11 +616,33 @@ void MainWindow::dropPlan()
 {
     planWorker_.invalidate();
     plan_.reset();
+    setupWorker_.invalidate();
+    fabrication_.reset();
     view_->clearPlan();
     planPanel_->clearOutcome();
     planPanel_->setState(model_ != nullptr, false);
     pendingJob_ = false;
     dropJob();
+}
+
+void MainWindow::startFabrication()
+{
+    if (!plan_ || !model_) return;
+    fabrication_.reset();
+    view_->clearSetupPreview();
+    planPanel_->setFabricationRunning(true);
+    auto progress = setupWorker_.run(plan_, planId_, cam::FabricationParams{}, model_->path);
+    progress_->track(std::move(progress), tr("Computing the setups (stock and target per setup)"));
+}
+
+void MainWindow::showSetupPreview(int index)
+{
+    if (!fabrication_ || index < 0 || static_cast<std::size_t>(index) >= fabrication_->fabrication.setups.size()) {
+        view_->clearSetupPreview();
+        return;
+    }
+    const cam::FabricationSetup& st = fabrication_->fabrication.setups[static_cast<std::size_t>(index)];
+    view_->setSetupPreview(st.stock, st.target, st.name.rfind("side", 0) == 0, fabrication_->stockLength);
 }
 
 void MainWindow::startPlan()
@@ -633,6 +681,9 @@ void MainWindow::onPlanFinished(const std::shared_ptr<PlanOutcome>& outcome)
         return;
     }
     plan_ = outcome;
+    setupWorker_.invalidate();
+    fabrication_.reset();
+    view_->clearSetupPreview();
     dropJob();  // made from the previous plan
     const cam::Stock stock = outcome->params.prepare.stock();
     view_->setPlan(outcome->segmentation, outcome->plan.fit.centre, outcome->plan.axis.axis, stock.diameter,

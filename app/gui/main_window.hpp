@@ -9,6 +9,7 @@
 #include "gui/mesh_loader.hpp"
 #include "gui/job_worker.hpp"
 #include "gui/param_editors.hpp"
+#include "gui/setup_sequence_worker.hpp"
 #include "gui/plan_worker.hpp"
 
 #include <QMainWindow>
@@ -85,6 +86,9 @@ public:
     static const char* workspaceName(Workspace workspace);
     static std::optional<Workspace> workspaceFromName(const std::string& name);
     PlanPanel* planPanel() const { return planPanel_; }
+    /// The fabrication sequence of the plan on screen (null before "Compute setups").
+    std::shared_ptr<const SetupSequenceOutcome> fabrication() const { return fabrication_; }
+    ModelView* view() const { return view_; }
     /// Plans the open model with the Plan panel's parameters, in the background. Does
     /// nothing without a model or while one is loading. Emits planShown, planFailed or
     /// planCancelled when done (nothing when a newer model makes the result stale).
@@ -120,6 +124,8 @@ Q_SIGNALS:
     void modelShown(const QString& path);
     void openFailed(const QString& path, const QString& message);
     void planShown();
+    /// The setups of the plan on screen were computed (PlanPanel's setup list is filled).
+    void fabricationShown();
     void planFailed(const QString& message);
     void planCancelled();
     void jobShown();
@@ -168,6 +174,9 @@ private:
                         const std::map<std::string, std::string>* jobValues);
     void continueRestore();
     void finishRestore(const QString& failure = {});
+    /// The fabrication sequence (A.3.5) of the plan on screen, in the background.
+    void startFabrication();
+    void showSetupPreview(int index);
     /// Reads the project's verify/ into the Simulate panel when the recomputed job is the
     /// saved one (`jobSame`); otherwise, or when it cannot be read, a note says why.
     void restoreVerification(bool jobSame);
@@ -183,6 +192,8 @@ private:
     CheckPanel* panel_;
     QDockWidget* dock_;
     PlanWorker planWorker_;
+    SetupSequenceWorker setupWorker_;
+    std::shared_ptr<const SetupSequenceOutcome> fabrication_;  ///< the setups of plan_ (Plan workspace)
     std::shared_ptr<PlanOutcome> plan_;  ///< the plan on screen (kept on cancel and on failure)
     std::uint64_t modelId_ = 0;          ///< bumped per model shown: plans of older models are stale
     PlanPanel* planPanel_;

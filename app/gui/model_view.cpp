@@ -131,6 +131,11 @@ struct ModelView::Impl {
     vtkNew<vtkTransform> stockPlacement;
     vtkNew<vtkTransform> machineFrame;  ///< prepared-model frame -> machine frame (axis = X)
     bool hasPlan = false;
+    // A setup of the fabrication sequence (A.3.5) in the plan scene, instead of the model.
+    vtkNew<vtkPolyDataMapper> setupStockMapper, setupTargetMapper;
+    vtkNew<vtkActor> setupStockActor, setupTargetActor;
+    vtkNew<vtkTransform> setupPlacement;
+    bool setupShown = false, setupSide = false;
     /// The plan surface with its normals, the mapper's own input (no pipeline upstream),
     /// so that repainting its saliency re-uploads colours without recomputing normals.
     vtkSmartPointer<vtkPolyData> planSurface;
@@ -436,6 +441,19 @@ void ModelView::Impl::setupPlanScene()
     p->SetEdgeColor(0.25, 0.25, 0.25);
     planActor->VisibilityOff();
     renderer->AddActor(planActor);
+    // A setup's stock, translucent wood, around its target, light blue (as report.html).
+    setupStockActor->SetMapper(setupStockMapper);
+    setupTargetActor->SetMapper(setupTargetMapper);
+    for (vtkActor* a : {setupStockActor.Get(), setupTargetActor.Get()}) {
+        a->SetUserTransform(setupPlacement);
+        a->VisibilityOff();
+        a->GetProperty()->SetAmbient(0.15);
+        a->GetProperty()->SetDiffuse(0.8);
+        renderer->AddActor(a);
+    }
+    setupStockActor->GetProperty()->SetColor(0.72, 0.62, 0.48);
+    setupStockActor->GetProperty()->SetOpacity(0.28);
+    setupTargetActor->GetProperty()->SetColor(0.55, 0.72, 0.90);
 
     // Saliency heat map: blue (0, flat) through green and yellow to red (1, salient).
     heat->SetHueRange(0.667, 0.0);
@@ -1037,8 +1055,11 @@ void ModelView::Impl::updateVisibility()
     for (const ComposeFigure& f : composeData) composeScalars = composeScalars || !f.scalar.empty();
     composeBar->SetVisibility(compose && composeScalars);
 
-    for (vtkActor* a : {planActor.Get(), axisActor.Get(), stockSurfaceActor.Get(), stockWireActor.Get()})
-        a->SetVisibility(plan);
+    planActor->SetVisibility(plan && !setupShown);
+    for (vtkActor* a : {setupStockActor.Get(), setupTargetActor.Get()}) a->SetVisibility(plan && setupShown);
+    // A setup brings its own stock: the plan's cylinder would hide it; the axis stays for sides.
+    axisActor->SetVisibility(plan && (!setupShown || setupSide));
+    for (vtkActor* a : {stockSurfaceActor.Get(), stockWireActor.Get()}) a->SetVisibility(plan && !setupShown);
     for (vtkActor* a : {jobModelActor.Get(), pathActor.Get(), linkActor.Get(), rapidActor.Get(), jobStockActor.Get()})
         a->SetVisibility(jobShown);
     for (auto& t : jobLegend) t->SetVisibility(jobShown);
@@ -1232,6 +1253,7 @@ void ModelView::clearPlan()
 {
     const int was = d_->shown();
     d_->hasPlan = false;
+    d_->setupShown = false;
     d_->planNormals->SetInputData(vtkSmartPointer<vtkPolyData>::New());
     d_->planSurface = vtkSmartPointer<vtkPolyData>::New();
     d_->planSaliency = nullptr;
@@ -1244,6 +1266,31 @@ void ModelView::clearPlan()
 }
 
 bool ModelView::hasPlan() const { return d_->hasPlan; }
+
+void ModelView::setSetupPreview(const core::Mesh& stock, const core::Mesh& target, bool side, double stockLength)
+{
+    d_->setupStockMapper->SetInputData(toPolyData(stock));
+    d_->setupTargetMapper->SetInputData(toPolyData(target));
+    // Side setups: the stock frame runs x over [0, L] on the axis; the plan scene centres it.
+    d_->setupPlacement->Identity();
+    if (side) d_->setupPlacement->Translate(-0.5 * stockLength, 0, 0);
+    d_->setupShown = true;
+    d_->setupSide = side;
+    d_->updateVisibility();
+    d_->queueRender();
+}
+
+void ModelView::clearSetupPreview()
+{
+    if (!d_->setupShown) return;
+    d_->setupShown = false;
+    d_->setupStockMapper->SetInputData(vtkSmartPointer<vtkPolyData>::New());
+    d_->setupTargetMapper->SetInputData(vtkSmartPointer<vtkPolyData>::New());
+    d_->updateVisibility();
+    d_->queueRender();
+}
+
+bool ModelView::setupPreviewShown() const { return d_->setupShown && d_->showingPlan(); }
 
 void ModelView::setJob(std::shared_ptr<const cam::Job> job, const cam::JobPlan& plan)
 {

@@ -61,6 +61,13 @@ public:
                  double stockDiameter, double stockLength);
     void clearPlan();
     bool hasPlan() const;
+    /// Plan scene: one setup of the fabrication sequence (seed A.3.5) instead of the model:
+    /// its stock (translucent) around its target, in the setup frame (the tool comes from
+    /// +Z; a side setup's stock frame is shifted by -stockLength/2 along X so that its axis
+    /// is the scene's). clearSetupPreview() shows the model again; so does a new plan.
+    void setSetupPreview(const core::Mesh& stock, const core::Mesh& target, bool side, double stockLength);
+    void clearSetupPreview();
+    bool setupPreviewShown() const;
     /// The toolpath scene of `job`, made from `plan` (its prepared model, mm, per-face
     /// charts, stock): the selected setup (showSetup) drawn in its work coordinates (job.hpp:
     /// the model mapped by job.modelToStock / modelCentre + (L/2, 0, 0), then setup.frame;

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "gui/plan_panel.hpp"
 
+#include "gui/setup_sequence_worker.hpp"
+
 #include "gui/plan_worker.hpp"
 #include "gui/param_editors.hpp"
 #include "gui/saliency_brush.hpp"
@@ -21,12 +23,14 @@
 #include <QIcon>
 #include <QLabel>
 #include <QLineEdit>
+#include <QListWidget>
 #include <QLocale>
 #include <QPainter>
 #include <QPixmap>
 #include <QPushButton>
 #include <QRadioButton>
 #include <QScrollArea>
+#include <QSignalBlocker>
 #include <QSpinBox>
 #include <QSplitter>
 #include <QToolButton>
@@ -155,6 +159,28 @@ PlanPanel::PlanPanel(QWidget* parent)
     warningsArea_->setHorizontalScrollBarPolicy(Qt::ScrollBarAlwaysOff);
     warningsArea_->setMaximumHeight(110);
     resultsLayout->addWidget(warningsArea_);
+    // The fabrication sequence (A.3.5): exact booleans, slow on dense models, so on demand.
+    auto* setupsBox = new QGroupBox(tr("Setups: stock and target (A.3.5)"), results);
+    auto* setupsLayout = new QVBoxLayout(setupsBox);
+    setupsButton_ = new QPushButton(tr("Compute setups"), setupsBox);
+    setupsButton_->setObjectName(QStringLiteral("setupsButton"));
+    setupsButton_->setToolTip(tr("Embed each chart in the stock and order the setups (seed A.3.5): per setup the "
+                                 "stock it starts from and the target it must leave, by exact booleans. Takes a "
+                                 "minute or more on dense models; Cancel in the status bar."));
+    setupsButton_->setEnabled(false);
+    connect(setupsButton_, &QPushButton::clicked, this, &PlanPanel::fabricationRequested);
+    setupList_ = new QListWidget(setupsBox);
+    setupList_->setObjectName(QStringLiteral("setupList"));
+    setupList_->setMinimumHeight(90);
+    connect(setupList_, &QListWidget::currentRowChanged, this, [this](int row) {
+        if (row >= 0) Q_EMIT setupPreviewSelected(row - 1);
+    });
+    setupsStatus_ = new QLabel(setupsBox);
+    setupsStatus_->setWordWrap(true);
+    setupsLayout->addWidget(setupsButton_);
+    setupsLayout->addWidget(setupList_, 1);
+    setupsLayout->addWidget(setupsStatus_);
+    resultsLayout->addWidget(setupsBox);
 
     auto* splitter = new QSplitter(Qt::Vertical, this);
     auto* top = new QWidget(splitter);
@@ -163,7 +189,13 @@ PlanPanel::PlanPanel(QWidget* parent)
     topLayout->addWidget(scroll, 1);
     topLayout->addLayout(buttons);
     splitter->addWidget(top);
-    splitter->addWidget(results);
+    // The results scroll when the dock is short (legend, setups and warnings stack up).
+    auto* resultsScroll = new QScrollArea(splitter);
+    resultsScroll->setWidget(results);
+    resultsScroll->setWidgetResizable(true);
+    resultsScroll->setFrameShape(QFrame::NoFrame);
+    resultsScroll->setHorizontalScrollBarPolicy(Qt::ScrollBarAlwaysOff);
+    splitter->addWidget(resultsScroll);
     // The result gets the larger share once there is one; the parameters scroll.
     splitter->setStretchFactor(0, 2);
     splitter->setStretchFactor(1, 3);
@@ -266,8 +298,64 @@ void PlanPanel::setState(bool hasModel, bool running)
 
 bool PlanPanel::saliencyView() const { return saliencyView_->isChecked(); }
 
+void PlanPanel::showFabrication(const SetupSequenceOutcome& outcome)
+{
+    const QSignalBlocker block(setupList_);
+    setupList_->clear();
+    setupList_->addItem(tr("The model, coloured by chart"));
+    const auto& setups = outcome.fabrication.setups;
+    for (std::size_t k = 0; k < setups.size(); ++k) {
+        const cam::FabricationSetup& st = setups[k];
+        const bool side = st.name.rfind("side", 0) == 0;
+        setupList_->addItem(tr("%1. %2%3: %4 → %5 cm³")
+                                .arg(k + 1)
+                                .arg(QString::fromStdString(st.name))
+                                .arg(side ? tr(", A %1°").arg(st.aDeg, 0, 'f', 1) : QString())
+                                .arg(st.stockVolume / 1000.0, 0, 'f', 1)
+                                .arg(st.targetVolume / 1000.0, 0, 'f', 1));
+    }
+    setupList_->setCurrentRow(0);
+    QString status = tr("%n setup(s) in %1 s; order cost %2 mm² (eq. A.8)", nullptr, static_cast<int>(setups.size()))
+                         .arg(outcome.seconds, 0, 'f', 1)
+                         .arg(outcome.fabrication.orderCost, 0, 'f', 1);
+    QString warnings;
+    for (const std::string& w : outcome.fabrication.warnings) warnings += QString::fromStdString(w) + QLatin1Char('\n');
+    if (!warnings.isEmpty())
+        status += tr("; %n warning(s) (hover)", nullptr, static_cast<int>(outcome.fabrication.warnings.size()));
+    setupsStatus_->setText(status);
+    setupsStatus_->setToolTip(warnings.trimmed());
+    setFabricationRunning(false);
+}
+
+void PlanPanel::clearFabrication(const QString& message)
+{
+    {
+        const QSignalBlocker block(setupList_);
+        setupList_->clear();
+    }
+    setupsStatus_->setText(message);
+    setupsStatus_->setToolTip({});
+}
+
+void PlanPanel::setFabricationRunning(bool running)
+{
+    setupsButton_->setEnabled(!running && segmentationView_->isEnabled());
+    if (running) setupsStatus_->setText(tr("Computing the setups…"));
+}
+
+int PlanPanel::setupCount() const { return std::max(0, setupList_->count() - 1); }
+
+bool PlanPanel::selectSetup(int index)
+{
+    if (index < -1 || index + 1 >= setupList_->count()) return false;
+    setupList_->setCurrentRow(index + 1);
+    return true;
+}
+
 void PlanPanel::clearOutcome()
 {
+    clearFabrication();
+    setupsButton_->setEnabled(false);
     legend_->clear();
     summary_->setText(tr("<i>No plan yet: set the parameters and press Plan.</i>"));
     warnings_->clear();
@@ -329,6 +417,8 @@ void PlanPanel::showOutcome(const PlanOutcome& outcome)
     saliencyView_->setEnabled(!outcome.segmentation.faceAttr.scalar.empty());
     brushButton_->setEnabled(!outcome.segmentation.faceAttr.scalar.empty());
     setBrushPainted(0, outcome.segmentation.faceCount());
+    clearFabrication();
+    setupsButton_->setEnabled(true);
 }
 
 // --- Rotation axis and saliency file by hand ---------------------------------------------

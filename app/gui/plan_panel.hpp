@@ -34,10 +34,12 @@ class QLineEdit;
 class QPushButton;
 class QRadioButton;
 class QScrollArea;
+class QListWidget;
 class QTreeWidget;
 
 namespace fresa::app {
 
+struct SetupSequenceOutcome;
 struct PlanOutcome;
 
 class PlanPanel final : public QWidget {
@@ -80,6 +82,19 @@ public:
     void showOutcome(const PlanOutcome& outcome);
     /// No result (a new model was opened).
     void clearOutcome();
+
+    // --- The fabrication sequence (seed A.3.5) ------------------------------------------
+    /// The setups of the plan on screen: row 0 is the model, rows 1..n the setups in milling
+    /// order (number, name, A angle, stock and target volumes). Selecting a row emits
+    /// setupPreviewSelected(row - 1) (-1: the model).
+    void showFabrication(const SetupSequenceOutcome& outcome);
+    /// No setups (a new plan, or a run that failed or was cancelled; `message` says why).
+    void clearFabrication(const QString& message = {});
+    /// While the sequence is computed the button is disabled.
+    void setFabricationRunning(bool running);
+    int setupCount() const;
+    /// Selects setup `index` (0-based; -1 the model) as a click does. False when out of range.
+    bool selectSetup(int index);
     bool saliencyView() const;
 
     // --- Rotation axis by hand --------------------------------------------------------
@@ -115,6 +130,10 @@ public:
 
 Q_SIGNALS:
     void planRequested();
+    /// "Compute setups": the fabrication sequence of the plan on screen.
+    void fabricationRequested();
+    /// A setup (0-based) or the model (-1) was chosen in the setup list.
+    void setupPreviewSelected(int index);
     /// The user picked the Segmentation (false) or Saliency (true) colouring.
     void colouringChanged(bool saliency);
     /// stock-diameter, stock-length, model-height or the axis changed (however: typed,
@@ -160,6 +179,9 @@ private:
     QRadioButton* saliencyView_;
     QLabel* summary_;
     QTreeWidget* legend_;
+    QPushButton* setupsButton_ = nullptr;
+    QListWidget* setupList_ = nullptr;
+    QLabel* setupsStatus_ = nullptr;
     QLabel* warnings_;
     QScrollArea* warningsArea_ = nullptr;
 };

@@ -7,12 +7,15 @@
 #include "gui/model_view.hpp"
 #include "gui/plan_panel.hpp"
 
+#include "fresa/core/io.hpp"
+
 #include "test_shapes.hpp"
 #include "test_support.hpp"
 #include "window_test_app.hpp"
 
 #include <QAction>
 #include <QApplication>
+#include <QImage>
 #include <QElapsedTimer>
 #include <QPushButton>
 #include <QToolButton>
@@ -109,6 +112,63 @@ TEST(PlanWorkspace, PlansCancelsKeepingTheResultAndDropsItForANewModel)
     EXPECT_FALSE(view->hasPlan());
     EXPECT_EQ(legend->topLevelItemCount(), 0);
     EXPECT_TRUE(planButton->isEnabled());
+}
+
+TEST(PlanWorkspace, ComputeSetupsStepsThroughEachSetupsStockAndTarget)
+{
+    app();
+    const test::TempDir temp;
+    const std::filesystem::path file = temp / "block.stl";
+    core::writeMesh(test::boxMesh(core::Vec3(0, 0, 0), core::Vec3(40, 24, 18)), file);
+    MainWindow window(/*interactive=*/false);
+    window.resize(1200, 800);
+    window.show();
+    Events events(window);
+    int setupsShown = 0;
+    QObject::connect(&window, &MainWindow::fabricationShown, [&] { ++setupsShown; });
+    window.openFile(QString::fromStdString(file.string()));
+    ASSERT_TRUE(waitUntil([&] { return events.models == 1; }));
+    for (const auto& [name, value] : std::vector<std::pair<std::string, std::string>>{
+             {"axis-candidates", "60"}, {"side-directions", "12"}, {"taubin-iterations", "0"},
+             // A small part in a small stock: few height-field nodes for the booleans.
+             {"model-height", "16"}, {"stock-diameter", "24"}, {"stock-length", "30"}})
+        ASSERT_TRUE(window.planPanel()->setValue(name, value)) << name;
+    auto* setupsButton = window.planPanel()->findChild<QPushButton*>(QStringLiteral("setupsButton"));
+    ASSERT_NE(setupsButton, nullptr);
+    EXPECT_FALSE(setupsButton->isEnabled());  // no plan yet
+    window.setWorkspace(MainWindow::Workspace::Plan);
+    window.startPlan();
+    ASSERT_TRUE(waitUntil([&] { return events.plans == 1 || events.failures > 0; }));
+    ASSERT_EQ(events.failures, 0);
+    ASSERT_TRUE(setupsButton->isEnabled());
+    setupsButton->click();
+    ASSERT_TRUE(waitUntil([&] { return setupsShown == 1; }));
+    ASSERT_NE(window.fabrication(), nullptr);
+    const auto& setups = window.fabrication()->fabrication.setups;
+    ASSERT_GE(setups.size(), 3u);  // sides, then the two ends
+    EXPECT_EQ(window.planPanel()->setupCount(), static_cast<int>(setups.size()));
+    // Stepping through the order: each setup's stock and target replace the model.
+    EXPECT_FALSE(window.view()->setupPreviewShown());
+    for (int k = 0; k < static_cast<int>(setups.size()); ++k) {
+        ASSERT_TRUE(window.planPanel()->selectSetup(k));
+        EXPECT_TRUE(window.view()->setupPreviewShown()) << k;
+        EXPECT_GT(setups[static_cast<std::size_t>(k)].stock.faceCount(), 0u);
+    }
+    ASSERT_TRUE(window.planPanel()->selectSetup(0));
+    if (const QByteArray shots = qgetenv("FRESA_SCREENSHOT_DIR"); !shots.isEmpty()) {
+        settle(500);
+        window.grabWindow().save(QString::fromLocal8Bit(shots) + QStringLiteral("/plan-setup.png"));
+    }
+    EXPECT_FALSE(window.planPanel()->selectSetup(static_cast<int>(setups.size())));
+    ASSERT_TRUE(window.planPanel()->selectSetup(-1));
+    EXPECT_FALSE(window.view()->setupPreviewShown());
+    // A new plan drops the setups of the old one.
+    ASSERT_TRUE(window.planPanel()->selectSetup(0));
+    window.startPlan();
+    ASSERT_TRUE(waitUntil([&] { return events.plans == 2 || events.failures > 0; }));
+    EXPECT_EQ(window.fabrication(), nullptr);
+    EXPECT_EQ(window.planPanel()->setupCount(), 0);
+    EXPECT_FALSE(window.view()->setupPreviewShown());
 }
 
 TEST(ComposeWorkspace, ACharacterOpensInComposeAndAComposedFigurineGoesToPlan)
