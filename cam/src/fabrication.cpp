@@ -11,13 +11,63 @@
 #include "fresa/cam/conflict_order.hpp"
 
 #include "fresa/cam/visibility.hpp"
+#include "fresa/core/check.hpp"
 #include "fresa/core/error.hpp"
 #include "fresa/core/io.hpp"
 
+#include <CGAL/Box_intersection_d/Box_with_info_d.h>
 #include <CGAL/Exact_predicates_exact_constructions_kernel.h>
-#include <CGAL/Polygon_mesh_processing/corefinement.h>
-#include <CGAL/Random.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Surface_mesh.h>
+
+// Determinism of the corefinement (issue 3: "byte-identical meshes"). CGAL 5.5's
+// Intersection_of_triangle_meshes (PMP/internal/Corefinement/intersection_impl.h) filters
+// the face/edge pairs with box_intersection_d on boxes of the policy ID_FROM_BOX_ADDRESS:
+// a box's id is its address, and box_intersection_d breaks ties between equal coordinates
+// by id. The face boxes and the edge boxes live in two std::vectors, so whether a face box
+// sorts before an edge box with the same lower coordinate depends on which vector malloc
+// placed lower, which changes from run to run (heap history, mmap threshold). The order of
+// the reported pairs then changes the insertion order of the unordered maps that collect
+// them, hence the order in which intersection nodes are created and the triangulation of
+// the cut faces: same exact geometry, different triangles. On a box the two meshes' boxes
+// rarely tie; on curved models, whose later operands reuse grid and cylinder coordinates,
+// they tie often. This explicit specialization (the exact type corefinement instantiates
+// for Surface_mesh; no other translation unit of Fresa instantiates it) numbers the boxes
+// in construction order instead, as CGAL's ID_EXPLICIT policy does: unique ids, and the
+// same ones on every run and thread count (a thread-local counter; only the relative order
+// within one filtering pass matters). It must precede the corefinement header.
+namespace CGAL::Box_intersection_d {
+template <>
+class Box_with_info_d<double, 3, CGAL::SM_Halfedge_index, ID_FROM_BOX_ADDRESS> : public Box_d<double, 3, ID_NONE> {
+public:
+    typedef Box_d<double, 3, ID_NONE> Base;
+    typedef double NT;
+    typedef CGAL::SM_Halfedge_index Info;
+    typedef std::size_t ID;
+
+    Box_with_info_d() : m_id(nextId()) {}
+    explicit Box_with_info_d(Info h) : m_info(h), m_id(nextId()) {}
+    Box_with_info_d(bool complete, Info h) : Base(complete), m_info(h), m_id(nextId()) {}
+    Box_with_info_d(NT l[3], NT h[3], Info n) : Base(l, h), m_info(n), m_id(nextId()) {}
+    Box_with_info_d(const Bbox_3& b, Info h) : Base(b), m_info(h), m_id(nextId()) {}
+
+    Info info() const { return m_info; }
+    ID id() const { return m_id; }
+
+private:
+    static ID nextId()
+    {
+        thread_local ID counter = 0;
+        return counter++;
+    }
+    Info m_info;
+    ID m_id;
+};
+} // namespace CGAL::Box_intersection_d
+
+#include <CGAL/Polygon_mesh_processing/corefinement.h>
+#include <CGAL/Polygon_mesh_processing/repair_degeneracies.h>
+#include <CGAL/Random.h>
 
 #include <nlohmann/json.hpp>
 #include <tbb/parallel_for.h>
@@ -80,19 +130,6 @@ Eigen::Matrix3d rotX(double deg)
     return r;
 }
 
-/// Signed volume of a closed triangle/polygon mesh (divergence theorem, fan triangles).
-double meshVolume(const core::Mesh& m)
-{
-    double v = 0;
-    for (std::size_t f = 0; f < m.faceCount(); ++f) {
-        const auto idx = m.face(f);
-        const Vec3& a = m.vertices[idx[0]];
-        for (std::size_t k = 1; k + 1 < idx.size(); ++k)
-            v += a.dot(m.vertices[idx[k]].cross(m.vertices[idx[k + 1]]));
-    }
-    return v / 6.0;
-}
-
 ESurface toExact(const core::Mesh& m)
 {
     ESurface out;
@@ -111,53 +148,284 @@ ESurface toExact(const core::Mesh& m)
     return out;
 }
 
-/// Rounds to double and maps by p -> rot p + off (setup frame).
-core::Mesh fromExact(const ESurface& m, const Eigen::Matrix3d& rot, const Vec3& off)
+using IKernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+using IPoint = IKernel::Point_3;
+using ISurface = CGAL::Surface_mesh<IPoint>;
+
+/// The mesh with vertices sorted by coordinates, faces lexicographic, each face starting at
+/// its smallest vertex: the bytes do not depend on the order in which CGAL built the mesh.
+core::Mesh canonical(const core::Mesh& in)
 {
-    core::Mesh out;
-    out.reserve(m.number_of_vertices(), m.number_of_faces());
-    std::vector<core::Index> index(m.num_vertices(), 0);
-    core::Index next = 0;
-    for (const auto v : m.vertices()) {
-        const EPoint& p = m.point(v);
-        index[static_cast<std::size_t>(v)] = next++;
-        // Round the exact value (not the lazy interval, whose midpoint depends on what was
-        // evaluated before): the nearest double, the same on every run.
-        const Vec3 q(CGAL::to_double(CGAL::exact(p.x())), CGAL::to_double(CGAL::exact(p.y())),
-                     CGAL::to_double(CGAL::exact(p.z())));
-        out.addVertex(rot * q + off);
-    }
-    std::vector<std::array<core::Index, 3>> tris;
-    tris.reserve(m.number_of_faces());
-    for (const auto f : m.faces()) {
-        std::array<core::Index, 3> t{};
-        int k = 0;
-        for (const auto v : CGAL::vertices_around_face(m.halfedge(f), m))
-            if (k < 3) t[static_cast<std::size_t>(k++)] = index[static_cast<std::size_t>(v)];
-        tris.push_back(t);
-    }
-    // Canonical order (vertices by coordinates, faces lexicographic, each face starting at
-    // its smallest vertex): the output does not depend on CGAL's internal visiting order.
-    std::vector<core::Index> perm(out.vertexCount());
+    std::vector<core::Index> perm(in.vertexCount());
     for (std::size_t i = 0; i < perm.size(); ++i) perm[i] = static_cast<core::Index>(i);
     std::stable_sort(perm.begin(), perm.end(), [&](core::Index a, core::Index b) {
-        const Vec3 &p = out.vertices[a], &q = out.vertices[b];
+        const Vec3 &p = in.vertices[a], &q = in.vertices[b];
         if (p.x() != q.x()) return p.x() < q.x();
         if (p.y() != q.y()) return p.y() < q.y();
         return p.z() < q.z();
     });
     std::vector<core::Index> rank(perm.size());
     for (std::size_t i = 0; i < perm.size(); ++i) rank[perm[i]] = static_cast<core::Index>(i);
-    for (auto& t : tris) {
-        for (auto& i : t) i = rank[i];
+    std::vector<std::array<core::Index, 3>> tris;
+    tris.reserve(in.faceCount());
+    for (std::size_t f = 0; f < in.faceCount(); ++f) {
+        const auto idx = in.face(f);
+        std::array<core::Index, 3> t{rank[idx[0]], rank[idx[1]], rank[idx[2]]};
         while (t[0] > t[1] || t[0] > t[2]) t = {t[1], t[2], t[0]};
+        tris.push_back(t);
     }
     std::sort(tris.begin(), tris.end());
-    core::Mesh sorted;
-    sorted.reserve(out.vertexCount(), tris.size());
-    for (auto i : perm) sorted.addVertex(out.vertices[i]);
-    for (const auto& t : tris) sorted.addTriangle(t[0], t[1], t[2]);
-    return sorted;
+    core::Mesh out;
+    out.reserve(in.vertexCount(), tris.size());
+    for (auto i : perm) out.addVertex(in.vertices[i]);
+    for (const auto& t : tris) out.addTriangle(t[0], t[1], t[2]);
+    return out;
+}
+
+/// core::Mesh of a garbage-free triangle Surface_mesh: vertex i and face f are the
+/// Surface_mesh's indices i and f.
+core::Mesh toCore(const ISurface& s)
+{
+    core::Mesh out;
+    out.reserve(s.number_of_vertices(), s.number_of_faces());
+    for (const auto v : s.vertices()) {
+        const IPoint& p = s.point(v);
+        out.addVertex({p.x(), p.y(), p.z()});
+    }
+    for (const auto f : s.faces()) {
+        std::array<core::Index, 3> t{};
+        int k = 0;
+        for (const auto v : CGAL::vertices_around_face(s.halfedge(f), s))
+            if (k < 3) t[static_cast<std::size_t>(k++)] = static_cast<core::Index>(static_cast<std::size_t>(v));
+        out.addTriangle(t[0], t[1], t[2]);
+    }
+    return out;
+}
+
+/// Vertices (indices) that share their position with another vertex: an STL reader welds
+/// them, which would join two sheets at a point or an edge.
+std::vector<core::Index> coincidentVertices(const core::Mesh& m)
+{
+    std::vector<core::Index> order(m.vertexCount());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<core::Index>(i);
+    auto key = [&](core::Index i) {
+        const Vec3& p = m.vertices[i];
+        return std::array<double, 3>{p.x(), p.y(), p.z()};
+    };
+    std::sort(order.begin(), order.end(), [&](core::Index a, core::Index b) {
+        const auto ka = key(a), kb = key(b);
+        return ka != kb ? ka < kb : a < b;
+    });
+    std::vector<core::Index> out;
+    for (std::size_t i = 0; i + 1 < order.size(); ++i)
+        if (key(order[i]) == key(order[i + 1])) {
+            out.push_back(order[i]);
+            out.push_back(order[i + 1]);
+        }
+    std::sort(out.begin(), out.end());
+    out.erase(std::unique(out.begin(), out.end()), out.end());
+    return out;
+}
+
+/// The float nearest to x, as a double. Through a volatile: with -frounding-math, GCC -O3
+/// was seen to drop a plain double -> float -> double round trip inside the loops below.
+double toFloat(double x)
+{
+    volatile float f = static_cast<float>(x);
+    return static_cast<double>(f);
+}
+
+/// What rounding an exact mesh left behind (after the repair).
+struct RoundedMesh {
+    core::Mesh mesh;              // setup frame, canonical order, float-representable coordinates
+    std::size_t collapsedEdges = 0;  // collapses and flips
+    std::size_t badFaces = 0;     // degenerate or self-intersecting faces left (0: clean)
+    std::size_t coincident = 0;   // vertices sharing a position left (0: clean)
+    std::size_t nonManifold = 0, boundary = 0;
+};
+
+/// Maps the exact mesh by p -> rot p + off (setup frame) and rounds every coordinate to the
+/// nearest float: the binary STL stores floats, so the mesh in memory is the mesh in the
+/// file. Rounding moves the points by up to half a float ulp (about 2e-6 mm at 60 mm),
+/// which collapses the corefinement's slivers (two vertices on one float point, three on
+/// one float line) and can fold a sliver through its neighbour. The repair, on the same
+/// (manifold, oriented) connectivity as the exact result: CGAL's remove_degenerate_faces
+/// (zero-length edges collapsed, caps flipped, needles collapsed; coordinates stay the
+/// existing float points), then, while core::checkMesh finds degenerate (below its area
+/// threshold) or self-intersecting faces or two vertices share a position, the shortest
+/// edge of each such face (or at such a vertex) is collapsed when the link condition holds
+/// (so the mesh stays a closed 2-manifold), keeping the edge's smaller endpoint (by
+/// coordinates): every choice is made from the coordinates and the indices, so the result
+/// is deterministic. Stops after 12 rounds; what is left is counted in the result.
+RoundedMesh roundExact(const ESurface& m, const Eigen::Matrix3d& rot, const Vec3& off)
+{
+    ISurface s;
+    {
+        std::vector<std::pair<ESurface::Vertex_index, ISurface::Vertex_index>> v2v;
+        CGAL::copy_face_graph(m, s, CGAL::parameters::vertex_to_vertex_output_iterator(std::back_inserter(v2v)));
+        for (const auto& [ve, vi] : v2v) {
+            const EPoint& p = m.point(ve);
+            // Round the exact value (not the lazy interval, whose midpoint depends on what was
+            // evaluated before): the nearest double, the same on every run.
+            const Vec3 q(CGAL::to_double(CGAL::exact(p.x())), CGAL::to_double(CGAL::exact(p.y())),
+                         CGAL::to_double(CGAL::exact(p.z())));
+            const Vec3 r = rot * q + off;
+            s.point(vi) = IPoint(toFloat(r.x()), toFloat(r.y()), toFloat(r.z()));
+        }
+    }
+    RoundedMesh out;
+    auto less = [](const IPoint& a, const IPoint& b) { return CGAL::compare_xyz(a, b) == CGAL::SMALLER; };
+    core::CheckParams cp;
+    cp.maxExamples = std::numeric_limits<std::size_t>::max();
+    core::Mesh cm;
+    for (int round = 0;; ++round) {
+        PMP::remove_degenerate_faces(s);
+        s.collect_garbage();
+        // remove_degenerate_faces may place a vertex between others: back onto floats.
+        for (const auto v : s.vertices()) {
+            const IPoint p = s.point(v);
+            s.point(v) = IPoint(toFloat(p.x()), toFloat(p.y()), toFloat(p.z()));
+        }
+        cm = toCore(s);
+        const core::CheckReport r = core::checkMesh(cm, cp);
+        const double minArea = cp.degenerateAreaRatio * r.diagonal * r.diagonal;
+        const std::vector<core::Index> same = coincidentVertices(cm);
+        out.badFaces = r.degenerateFaceCount + r.selfIntersectingFaceCount;
+        out.coincident = same.size();
+        out.nonManifold = r.nonManifoldEdgeCount + r.nonManifoldVertexCount;
+        out.boundary = r.boundaryEdgeCount;
+        if ((out.badFaces == 0 && out.coincident == 0) || round == 12) break;
+        // Per bad face (or coincident vertex), its edges (its umbrella's) shortest first; the
+        // first one whose collapse keeps the mesh a 2-manifold is collapsed.
+        std::vector<std::vector<ISurface::Edge_index>> todo;
+        auto candidates = [&](ISurface::Halfedge_index h0, bool aroundVertex) {
+            std::vector<std::pair<double, ISurface::Edge_index>> c;
+            auto consider = [&](ISurface::Halfedge_index h) {
+                c.emplace_back(CGAL::squared_distance(s.point(s.source(h)), s.point(s.target(h))), s.edge(h));
+            };
+            if (aroundVertex)
+                for (const auto h : CGAL::halfedges_around_target(h0, s)) consider(h);
+            else
+                for (const auto h : CGAL::halfedges_around_face(h0, s)) consider(h);
+            std::sort(c.begin(), c.end());
+            std::vector<ISurface::Edge_index> e;
+            for (const auto& [l, ei] : c) e.push_back(ei);
+            todo.push_back(std::move(e));
+        };
+        for (auto f : r.degenerateFaces) candidates(s.halfedge(ISurface::Face_index(f)), false);
+        for (auto f : r.selfIntersectingFaces) candidates(s.halfedge(ISurface::Face_index(f)), false);
+        for (auto v : same) candidates(s.halfedge(ISurface::Vertex_index(v)), true);
+        // A collapse is valid when none of the faces it keeps degenerates or turns over.
+        auto collapseOk = [&](ISurface::Halfedge_index h) {  // removes source(h), keeps target(h)
+            const auto v0 = s.source(h), v1 = s.target(h);
+            const IPoint& p1 = s.point(v1);
+            const Vec3 q1(p1.x(), p1.y(), p1.z());
+            for (const auto g : CGAL::halfedges_around_target(s.opposite(h), s)) {  // target(g) == v0
+                if (s.is_border(g)) continue;
+                const auto va = s.source(g), vc = s.target(s.next(g));
+                if (va == v1 || vc == v1) continue;  // a face of the collapsed edge: removed
+                const IPoint &pa = s.point(va), &pb = s.point(v0), &pc = s.point(vc);
+                const Vec3 a(pa.x(), pa.y(), pa.z()), bb(pb.x(), pb.y(), pb.z()), cc(pc.x(), pc.y(), pc.z());
+                const Vec3 nOld = (bb - a).cross(cc - a), nNew = (q1 - a).cross(cc - a);
+                // A face that was already (nearly) degenerate may stay so (a later collapse
+                // removes it); a sound face must neither degenerate nor turn over.
+                const bool wasBad = 0.5 * nOld.norm() <= 4 * minArea;
+                if (!wasBad && (0.5 * nNew.norm() <= 4 * minArea || nOld.dot(nNew) <= 0)) return false;
+            }
+            return true;
+        };
+        std::size_t collapsed = 0;
+        for (const auto& list : todo) {
+            bool changed = false;
+            for (const auto e : list) {
+                if (s.is_removed(e)) break;  // its neighbourhood changed: the next round sees it
+                {
+                    // Two faces glued along all their edges (a pillow) or a vertex of degree
+                    // below 3 make the link test loop: leave those alone.
+                    const auto h0 = s.halfedge(e), h1 = s.opposite(h0);
+                    if (s.is_border(h0) || s.is_border(h1) || s.target(s.next(h0)) == s.target(s.next(h1)) ||
+                        s.degree(s.source(h0)) < 3 || s.degree(s.target(h0)) < 3)
+                        continue;
+                }
+                if (!CGAL::Euler::does_satisfy_link_condition(e, s)) continue;
+                // Keep the smaller endpoint (by coordinates) if that is valid, else the other.
+                ISurface::Halfedge_index h = s.halfedge(e);
+                if (less(s.point(s.source(h)), s.point(s.target(h)))) h = s.opposite(h);
+                if (!collapseOk(h)) {
+                    h = s.opposite(h);
+                    if (!collapseOk(h)) continue;
+                }
+                const IPoint keep = s.point(s.target(h));
+                const auto v = CGAL::Euler::collapse_edge(s.edge(h), s);
+                s.point(v) = keep;
+                ++collapsed;
+                changed = true;
+                break;
+            }
+            (void)changed;
+        }
+        out.collapsedEdges += collapsed;
+        if (collapsed == 0) break;
+    }
+    out.mesh = canonical(cm);
+    return out;
+}
+
+/// Volume (mm^3) of a closed exact mesh, its points rounded to double (stock frame).
+double exactVolume(const ESurface& m)
+{
+    std::vector<Vec3> p(m.num_vertices());
+    for (const auto v : m.vertices()) {
+        const EPoint& q = m.point(v);
+        p[static_cast<std::size_t>(v)] = Vec3(CGAL::to_double(CGAL::exact(q.x())), CGAL::to_double(CGAL::exact(q.y())),
+                                              CGAL::to_double(CGAL::exact(q.z())));
+    }
+    double vol = 0;
+    for (const auto f : m.faces()) {
+        const auto h = m.halfedge(f);
+        const Vec3& a = p[static_cast<std::size_t>(m.source(h))];
+        const Vec3& b = p[static_cast<std::size_t>(m.target(h))];
+        const Vec3& c = p[static_cast<std::size_t>(m.target(m.next(h)))];
+        vol += a.dot(b.cross(c));
+    }
+    return vol / 6.0;
+}
+
+/// Rebuilds the mesh in a canonical order: vertices sorted by their exact coordinates,
+/// faces (each starting at its smallest vertex) sorted lexicographically. The
+/// corefinement's element order follows its internal visiting order; after this the next
+/// operation's input, and every choice made on indices later, depend on the geometry and
+/// connectivity only. Returns false (and leaves `m` alone) when the faces cannot be re-added
+/// in that order (a vertex shared by two sheets).
+bool canonicalizeExact(ESurface& m)
+{
+    std::vector<ESurface::Vertex_index> verts(m.vertices().begin(), m.vertices().end());
+    std::stable_sort(verts.begin(), verts.end(), [&](ESurface::Vertex_index a, ESurface::Vertex_index b) {
+        return CGAL::compare_xyz(m.point(a), m.point(b)) == CGAL::SMALLER;
+    });
+    std::vector<std::uint32_t> rank(m.num_vertices(), 0);
+    for (std::size_t i = 0; i < verts.size(); ++i) rank[static_cast<std::size_t>(verts[i])] = static_cast<std::uint32_t>(i);
+    std::vector<std::array<std::uint32_t, 3>> tris;
+    tris.reserve(m.number_of_faces());
+    for (const auto f : m.faces()) {
+        std::array<std::uint32_t, 3> t{};
+        int k = 0;
+        for (const auto v : CGAL::vertices_around_face(m.halfedge(f), m))
+            if (k < 3) t[static_cast<std::size_t>(k++)] = rank[static_cast<std::size_t>(v)];
+        while (t[0] > t[1] || t[0] > t[2]) t = {t[1], t[2], t[0]};
+        tris.push_back(t);
+    }
+    std::sort(tris.begin(), tris.end());
+    ESurface out;
+    out.reserve(static_cast<ESurface::size_type>(verts.size()), static_cast<ESurface::size_type>(3 * tris.size() / 2),
+                static_cast<ESurface::size_type>(tris.size()));
+    for (const auto v : verts) out.add_vertex(m.point(v));
+    for (const auto& t : tris)
+        if (out.add_face(ESurface::Vertex_index(t[0]), ESurface::Vertex_index(t[1]), ESurface::Vertex_index(t[2])) ==
+            ESurface::null_face())
+            return false;
+    m = std::move(out);
+    return true;
 }
 
 /// Forces the exact coordinates of every vertex, which also prunes Epeck's lazy DAG.
@@ -656,9 +924,6 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
 
     // The chain of exact booleans, in the stock frame.
     ESurface current = toExact(stockCylinder(c.L, c.R, params.stockSegments));
-    Eigen::Matrix3d prevRot = Eigen::Matrix3d::Identity();
-    Vec3 prevOff = Vec3::Zero();
-    core::Mesh prevTarget = fromExact(current, prevRot, prevOff);  // stock frame
     std::vector<char> done(plan.charts.size(), 0);
     std::vector<char> reachedMark(F, 0);
     auto chartIds = [&](const std::vector<int>& idx) {
@@ -666,6 +931,18 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
         for (int ci : idx) ids.push_back(plan.charts[static_cast<std::size_t>(ci)].id);
         std::sort(ids.begin(), ids.end());
         return ids;
+    };
+    auto roundedOf = [&](const ESurface& exact, const std::string& name, const char* what, const Eigen::Matrix3d& rot,
+                         const Vec3& off) {
+        RoundedMesh r = roundExact(exact, rot, off);
+        if (r.badFaces + r.coincident + r.nonManifold + r.boundary > 0)
+            fab.warnings.push_back("setup " + name + " " + what + ": after rounding to float, " +
+                                   std::to_string(r.badFaces) + " degenerate or self-intersecting faces, " +
+                                   std::to_string(r.coincident) + " coincident vertices, " +
+                                   std::to_string(r.nonManifold + r.boundary) +
+                                   " non-manifold or boundary elements are left (" +
+                                   std::to_string(r.collapsedEdges) + " edges collapsed or flipped)");
+        return std::move(r.mesh);
     };
     auto intersectStep = [&](const std::string& name, const core::Mesh& shapeSetup, const Eigen::Matrix3d& rot,
                              const Vec3& off, FabricationSetup& out) {
@@ -679,16 +956,24 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
         // cocircular points that choice shows in the output. A fixed seed per operation
         // makes the meshes the same on every run.
         CGAL::get_default_random() = CGAL::Random(20211);
+        // The stock before the corefinement refines it: the previous target, canonical.
+        const core::Mesh stockRounded = roundedOf(current, name, "stock", rot, off);
+        const double stockVolume = exactVolume(current);
         const bool ok = PMP::corefine_and_compute_intersection(current, shape, result);
         if (!ok || result.is_empty() || !CGAL::is_closed(result))
             throw core::InputError("fabrication: the boolean of setup " + name +
                                    " failed (stock ∩ embedded shape is not a closed manifold); try another --fab-resolution");
         settleExact(result);
-        out.stock = fromExact(current, rot, off);
-        out.target = fromExact(result, rot, off);
+        if (!canonicalizeExact(result))
+            fab.warnings.push_back("setup " + name + ": the target could not be put in canonical order (a vertex joins two sheets); its mesh may differ between runs");
+        // Only the outputs are rounded; `current` (exact) goes on to the next operation.
+        out.target = roundedOf(result, name, "target", rot, off);
+        out.stock = stockRounded;
         out.shape = shapeSetup;
-        out.stockVolume = meshVolume(out.stock);
-        out.targetVolume = meshVolume(out.target);
+        // Volumes of the exact meshes (their points to double, stock frame): the stock of a
+        // setup and the target of the one before have the same volume to the last bit.
+        out.stockVolume = stockVolume;
+        out.targetVolume = exactVolume(result);
         out.removedVolume = out.stockVolume - out.targetVolume;
         current = std::move(result);
     };

@@ -245,22 +245,16 @@ TEST(Fabrication, EndsAndDeterministicFiles)
         std::ifstream in(p, std::ios::binary);
         return std::string(std::istreambuf_iterator<char>(in), {});
     };
-    // Two runs give the same vertices (canonical order), face counts and volumes. The
-    // triangulations of coplanar pieces may differ inside one process: CGAL's corefinement
-    // breaks ties between the two meshes' boxes by heap address (see the report), so the
-    // STL bytes are compared for the first setup only, where no such tie arises.
+    // Two runs give the same meshes (canonical order) and the same STL bytes for every setup.
     for (std::size_t k = 0; k < a.setups.size(); ++k) {
         const auto &sa = a.setups[k], &sb = b.setups[k];
         EXPECT_TRUE(sa.target.vertices == sb.target.vertices) << sa.name;
-        EXPECT_EQ(sa.target.faceCount(), sb.target.faceCount()) << sa.name;
-        EXPECT_NEAR(sa.targetVolume, sb.targetVolume, 1e-9 * sa.targetVolume) << sa.name;
+        EXPECT_TRUE(sa.target.faceIndices == sb.target.faceIndices) << sa.name;
+        EXPECT_EQ(sa.targetVolume, sb.targetVolume) << sa.name;
         for (const auto& rel : {fa.setups[k].stock, fa.setups[k].target}) {
             const std::string x = bytes(dir / "a" / rel), y = bytes(dir / "b" / rel);
             EXPECT_GT(x.size(), 84u) << rel;
-            EXPECT_EQ(x.size(), y.size()) << rel;
-            if (k == 0) {
-                EXPECT_TRUE(x == y) << rel << " differs between two runs";
-            }
+            EXPECT_TRUE(x == y) << rel << " differs between two runs";
         }
     }
     std::filesystem::remove_all(dir);
