@@ -20,29 +20,7 @@ namespace {
 
 using core::Vec3;
 
-/// Parity of the crossings of a skew ray from p (Möller-Trumbore on fan triangles).
-bool inside(const core::Mesh& m, const Vec3& p)
-{
-    const Vec3 d = Vec3(0.1234, 0.0456, 1.0).normalized();
-    int hits = 0;
-    for (std::size_t f = 0; f < m.faceCount(); ++f) {
-        const auto idx = m.face(f);
-        for (std::size_t k = 1; k + 1 < idx.size(); ++k) {
-            const Vec3 &a = m.vertices[idx[0]], &b = m.vertices[idx[k]], &c = m.vertices[idx[k + 1]];
-            const Vec3 e1 = b - a, e2 = c - a, h = d.cross(e2);
-            const double det = e1.dot(h);
-            if (std::abs(det) < 1e-15) continue;
-            const Vec3 s = p - a;
-            const double u = s.dot(h) / det;
-            if (u < 0 || u > 1) continue;
-            const Vec3 q = s.cross(e1);
-            const double v = d.dot(q) / det;
-            if (v < 0 || u + v > 1) continue;
-            if (e2.dot(q) / det > 0) ++hits;
-        }
-    }
-    return hits % 2 == 1;
-}
+bool inside(const core::Mesh& m, const Vec3& p) { return test::insideByRayParity(m, p); }
 
 double volumeOf(const core::Mesh& m)
 {
