@@ -28,6 +28,6 @@ echo
 echo "Outputs:"
 echo "  check report: $out/info.txt"
 echo "  rendering:    $out/figurine.png"
-echo "  plan:         $out/plan/plan.json (segmentation.ply, timings.json beside it)"
+echo "  plan:         $out/plan/report.html (plan.json, segmentation.ply, timings.json beside it)"
 echo "  job:          $out/job/setup-sheet.html, $out/job/job.json, $out/job/NN-<setup>.tap"
-echo "  verification: $out/job/verify/report.html (verify.json, simulated.stl beside it)"
+echo "  verification: $out/job/verify/report.html (verify.json, simulated.stl, deviation.ply beside it)"
