@@ -80,6 +80,8 @@ private:
 #include <map>
 #include <numbers>
 
+#include "frame_text.hpp"
+
 namespace fresa::cam {
 
 const core::ParamTable<FabricationParams>& fabricationParamTable()
@@ -116,19 +118,8 @@ namespace PMP = CGAL::Polygon_mesh_processing;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-std::string fmt(double v, int decimals = 2)
-{
-    const double s = std::pow(10.0, decimals);
-    return core::formatNumber(std::round(v * s) / s);
-}
-
-Eigen::Matrix3d rotX(double deg)
-{
-    const double c = std::cos(deg * kDeg), s = std::sin(deg * kDeg);
-    Eigen::Matrix3d r;
-    r << 1, 0, 0, 0, c, -s, 0, s, c;
-    return r;
-}
+std::string fmt(double v, int decimals = 2) { return detail::roundedText(v, decimals); }
+using detail::rotX;
 
 ESurface toExact(const core::Mesh& m)
 {

@@ -22,6 +22,8 @@
 #include <numbers>
 #include <set>
 
+#include "frame_text.hpp"
+
 namespace fresa::cam {
 
 const core::ParamTable<JobParams>& jobParamTable()
@@ -112,19 +114,8 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-std::string fmt(double v, int decimals = 1)
-{
-    const double s = std::pow(10.0, decimals);
-    return core::formatNumber(std::round(v * s) / s);
-}
-
-Eigen::Matrix3d rotX(double deg)
-{
-    const double c = std::cos(deg * kDeg), s = std::sin(deg * kDeg);
-    Eigen::Matrix3d r;
-    r << 1, 0, 0, 0, c, -s, 0, s, c;
-    return r;
-}
+std::string fmt(double v, int decimals = 1) { return detail::roundedText(v, decimals); }
+using detail::rotX;
 
 /// A closed cylinder along X from x0 to x1 (a slab of stock kept out of a setup's reach).
 void addCylinder(core::Mesh& m, double x0, double x1, double radius, int segments)

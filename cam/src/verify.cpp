@@ -25,6 +25,8 @@
 #include <numbers>
 #include <sstream>
 
+#include "frame_text.hpp"
+
 namespace fresa::cam {
 
 using core::Vec3;
@@ -262,11 +264,7 @@ struct FindingSink {
     }
 };
 
-std::string fmt(double v, int decimals)
-{
-    const double s = std::pow(10.0, decimals);
-    return core::formatNumber(std::round(v * s) / s);
-}
+std::string fmt(double v, int decimals) { return detail::roundedText(v, decimals); }
 
 } // namespace
 
