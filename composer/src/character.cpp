@@ -236,6 +236,88 @@ Character loadCharacter(const std::filesystem::path& path, const LoadOptions& op
     return loadAssimpCharacter(path, options, report, progress);
 }
 
+OrientationRepair orientClosedComponentsOutward(core::Mesh& mesh)
+{
+    OrientationRepair result;
+    const std::size_t F = mesh.faceCount();
+    if (F == 0) return result;
+    // Directed half-edges (a, b, face), sorted by the undirected edge: uses per edge.
+    struct HalfEdge {
+        core::Index lo, hi;
+        bool forward;  // a < b
+        std::uint32_t face;
+    };
+    std::vector<HalfEdge> half;
+    half.reserve(mesh.faceIndices.size());
+    for (std::size_t f = 0; f < F; ++f) {
+        const auto idx = mesh.face(f);
+        for (std::size_t k = 0; k < idx.size(); ++k) {
+            const core::Index a = idx[k], b = idx[(k + 1) % idx.size()];
+            half.push_back({std::min(a, b), std::max(a, b), a < b, static_cast<std::uint32_t>(f)});
+        }
+    }
+    std::sort(half.begin(), half.end(), [](const HalfEdge& x, const HalfEdge& y) {
+        return x.lo != y.lo ? x.lo < y.lo : x.hi != y.hi ? x.hi < y.hi : x.face < y.face;
+    });
+    // Union-find over faces sharing an edge; a face is "good" when each of its edges has
+    // exactly two uses, in opposite directions, and no edge is degenerate (a == b).
+    std::vector<std::uint32_t> parent(F);
+    for (std::size_t f = 0; f < F; ++f) parent[f] = static_cast<std::uint32_t>(f);
+    const auto find = [&](std::uint32_t x) {
+        while (parent[x] != x) x = parent[x] = parent[parent[x]];
+        return x;
+    };
+    std::vector<char> bad(F, 0);
+    for (std::size_t i = 0; i < half.size();) {
+        std::size_t j = i;
+        while (j < half.size() && half[j].lo == half[i].lo && half[j].hi == half[i].hi) ++j;
+        const bool good = j - i == 2 && half[i].lo != half[i].hi && half[i].forward != half[i + 1].forward;
+        for (std::size_t k = i; k < j; ++k) {
+            if (!good) bad[half[k].face] = 1;
+            const std::uint32_t a = find(half[i].face), b = find(half[k].face);
+            if (a != b) parent[std::max(a, b)] = std::min(a, b);
+        }
+        i = j;
+    }
+    // Per component (root = its smallest face): closed?, centroid, then signed volume.
+    std::vector<std::uint32_t> root(F);
+    for (std::size_t f = 0; f < F; ++f) root[f] = find(static_cast<std::uint32_t>(f));
+    std::vector<char> componentBad(F, 0);
+    std::vector<core::Vec3> sum(F, core::Vec3::Zero());
+    std::vector<double> count(F, 0.0), volume(F, 0.0);
+    for (std::size_t f = 0; f < F; ++f) {
+        componentBad[root[f]] |= bad[f];
+        for (const core::Index v : mesh.face(f)) {
+            sum[root[f]] += mesh.vertices[v];
+            count[root[f]] += 1.0;
+        }
+    }
+    for (std::size_t f = 0; f < F; ++f) {
+        const std::uint32_t r = root[f];
+        if (componentBad[r]) continue;
+        const core::Vec3 c = sum[r] / count[r];
+        const auto idx = mesh.face(f);
+        const core::Vec3 a = mesh.vertices[idx[0]] - c;
+        for (std::size_t k = 1; k + 1 < idx.size(); ++k)
+            volume[r] += a.dot((mesh.vertices[idx[k]] - c).cross(mesh.vertices[idx[k + 1]] - c));
+    }
+    for (std::size_t f = 0; f < F; ++f) {
+        if (root[f] != f) continue;
+        ++result.components;
+        if (componentBad[f]) continue;
+        ++result.closedComponents;
+        result.flippedComponents += volume[f] < 0.0;
+    }
+    if (result.flippedComponents == 0) return result;
+    for (std::size_t f = 0; f < F; ++f) {
+        const std::uint32_t r = root[f];
+        if (componentBad[r] || !(volume[r] < 0.0)) continue;
+        std::reverse(mesh.faceIndices.begin() + mesh.faceStart[f] + 1, mesh.faceIndices.begin() + mesh.faceStart[f + 1]);
+        ++result.flippedFaces;
+    }
+    return result;
+}
+
 namespace detail {
 
 void finishLoadedCharacter(Character& character, const std::filesystem::path& path, const LoadOptions& options,
@@ -269,6 +351,13 @@ void finishLoadedCharacter(Character& character, const std::filesystem::path& pa
                 throw core::InputError(path, "vertex " + std::to_string(v) + " has weight " + std::to_string(in.weight) +
                                                  " (weights must be finite and >= 0)");
     validateCharacter(character, source);
+    if (options.orientOutward) {
+        const OrientationRepair o = orientClosedComponentsOutward(character.mesh);
+        if (o.flippedComponents > 0)
+            report.warnings.push_back(std::to_string(o.flippedComponents) + " of " + std::to_string(o.closedComponents) +
+                                      " closed components were inside out (negative volume); their " +
+                                      std::to_string(o.flippedFaces) + " faces were reversed to face outward");
+    }
     report.normalisation = normaliseWeights(character.weights, options.weightTolerance);
     const WeightNormalisation& n = report.normalisation;
     if (n.offVertices > 0) {

@@ -482,20 +482,35 @@ ComposeResult compose(std::vector<Character> inputs, const std::vector<ComposeOp
                                        std::move(sel.faceClass)});
             }
             os.times.selection = secondsSince(t);
-            // FE: fields (seed 4.2.3).
+            // FE: fields (seed 4.2.3). A Remove or Detach with no blended face (every face
+            // preserved or discarded, e.g. rigid components cut at a joint between two
+            // separate meshes: BCN_Epileptic's head at B_Root_Neck_H) needs no field and has
+            // no new surface: the preserved faces are the result of the operation as they are.
             sub.report(0.1, stage + "fields");
             t = Clock::now();
-            core::SubProgress fieldProgress(sub, 0.1, 0.6);
-            const BlendField field(std::move(blendInputs), op.operation, params.field, fieldProgress);
+            std::optional<BlendField> field;
+            std::vector<BlendInput> unblended;
+            if (os.blendedFaces == 0 && op.operation != Operation::Replace) {
+                unblended = std::move(blendInputs);
+            } else {
+                core::SubProgress fieldProgress(sub, 0.1, 0.6);
+                field.emplace(std::move(blendInputs), op.operation, params.field, fieldProgress);
+                os.field = field->statistics();
+            }
             os.times.fields = secondsSince(t);
-            os.field = field.statistics();
             // SB: isosurface, refinement, stitching (4.2.3–4.2.4).
             sub.report(0.6, stage + "surface");
             t = Clock::now();
             core::SubProgress surfaceProgress(sub, 0.6, 0.85);
-            const BlendSurface surface = extractBlendSurface(field, surfaceProgress);
-            run.stitched = stitchBoundaries(field.inputs(), surface, params.stitch, surfaceProgress);
+            const BlendSurface surface = field ? extractBlendSurface(*field, surfaceProgress) : BlendSurface{};
+            run.stitched = stitchBoundaries(field ? std::span<const BlendInput>(field->inputs())
+                                                  : std::span<const BlendInput>(unblended),
+                                            surface, params.stitch, surfaceProgress);
             os.times.surface = secondsSince(t);
+            if (!field && run.stitched.statistics.preservedChains > 0)
+                stats.warnings.push_back(labels[k] + ": no face is blended but " +
+                                         std::to_string(run.stitched.statistics.preservedChains) +
+                                         " preserved borders meet discarded faces; they stay open");
             os.stitch = run.stitched.statistics;
             // WB: weights (4.2.6) on this operation's own skeleton.
             sub.report(0.85, stage + "weights");
@@ -526,7 +541,7 @@ ComposeResult compose(std::vector<Character> inputs, const std::vector<ComposeOp
             WeightTransferParams wp = params.weights;
             wp.threshold = params.field.threshold;
             core::SubProgress weightProgress(sub, 0.85, 1.0);
-            run.weights = transferSkinWeights(rs, gamma, opInputs, run.stitched.mesh, sources, &field, wp,
+            run.weights = transferSkinWeights(rs, gamma, opInputs, run.stitched.mesh, sources, field ? &*field : nullptr, wp,
                                               weightProgress);
             os.times.weights = secondsSince(t);
             os.weights = run.weights.stats;

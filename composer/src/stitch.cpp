@@ -628,10 +628,15 @@ StitchedMesh stitchBoundaries(std::span<const BlendInput> inputs, const BlendSur
                 parent[find(tm.tri[f][1])] = find(tm.tri[f][0]);
                 parent[find(tm.tri[f][2])] = find(tm.tri[f][0]);
             }
-        std::vector<std::uint8_t> pairedRoot(tm.pos.size(), 0);
+        // A closed component (no border loop) is a whole new piece: kept. It is what a
+        // Detach of a part without any vertex weighted 1 by its subtree gives (no preserved
+        // face: the part is all new surface, e.g. FBX/animation_with_skeleton.fbx).
+        std::vector<std::uint8_t> pairedRoot(tm.pos.size(), 0), hasLoop(tm.pos.size(), 0);
         for (const auto& pq : pairs) pairedRoot[find(Eq[pq.second].vertices.front())] = 1;
+        for (const auto& eq : Eq)
+            if (!eq.vertices.empty()) hasLoop[find(eq.vertices.front())] = 1;
         for (std::size_t f = 0; f < tm.tri.size(); ++f)
-            if (tm.alive[f] && !pairedRoot[find(tm.tri[f][0])]) {
+            if (tm.alive[f] && !pairedRoot[find(tm.tri[f][0])] && hasLoop[find(tm.tri[f][0])]) {
                 tm.kill(std::uint32_t(f));
                 ++st.discardedFaces;
             }

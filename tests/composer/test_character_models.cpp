@@ -103,7 +103,9 @@ TEST_P(CharacterModels, GltfRoundTripThroughTinygltfAndAssimp)
         // weld, so match each of its vertices to an original one at the same position.
         std::multimap<double, std::size_t> byX;
         for (std::size_t v = 0; v < c.mesh.vertexCount(); ++v) byX.emplace(c.mesh.vertices[v].x(), v);
-        if (!viaAssimp) ASSERT_EQ(back.mesh.vertexCount(), c.mesh.vertexCount());
+        if (!viaAssimp) {
+            ASSERT_EQ(back.mesh.vertexCount(), c.mesh.vertexCount());
+        }
         std::size_t unmatched = 0, badWeights = 0;
         for (std::size_t v = 0; v < back.mesh.vertexCount(); ++v) {
             const auto& p = back.mesh.vertices[v];

@@ -116,6 +116,25 @@ std::vector<std::size_t> influencedVertexCounts(const Character& character);
 /// a joint out of range or is not finite or is negative.
 void validateCharacter(const Character& character, const std::string& source);
 
+/// Result of orientClosedComponentsOutward.
+struct OrientationRepair {
+    std::size_t components = 0;         ///< edge-connected components of the mesh
+    std::size_t closedComponents = 0;   ///< of them closed, manifold and consistently oriented
+    std::size_t flippedComponents = 0;  ///< of those, inside out (negative volume): reversed
+    std::size_t flippedFaces = 0;       ///< faces of the flipped components
+};
+
+/// Makes every closed component of `mesh` face outward. A component (faces connected
+/// through edges) whose every edge is used by exactly two of its faces in opposite
+/// directions and whose signed volume (divergence theorem over the fan triangles, about
+/// the component's vertex centroid) is negative is inside out: the winding number of its
+/// faces is -1 inside, so the fields of seed 4.2.3 (sign: w > 1/2) would see no volume.
+/// Its faces are reversed in place, keeping each face's first corner ([a, b, c, d] ->
+/// [a, d, c, b]); vertices and every other face are untouched. Open, non-manifold or
+/// inconsistently oriented components are left as they are (their inside is not defined
+/// by their orientation alone). Deterministic.
+OrientationRepair orientClosedComponentsOutward(core::Mesh& mesh);
+
 /// Index of the joint named `name`, or -1.
 int findJoint(const Character& character, const std::string& name);
 

@@ -22,7 +22,8 @@
 //   offset matrices are carried to that frame; all meshes are merged into one. A mesh
 //   without bones is bound rigidly (weight 1) to its nearest joint ancestor (reported).
 //   Points and lines are dropped (reported).
-// Both: the skeleton is placed in the bind pose, where the mesh is: a joint with an inverse
+// Both: closed components whose faces point inward are reversed (LoadOptions::orientOutward,
+// reported). The skeleton is placed in the bind pose, where the mesh is: a joint with an inverse
 // bind matrix B gets globalRest = B^-1, the others keep their rest transform relative to
 // their parent; localRest follows. Files whose rest pose differs from the bind pose
 // (BCN_Epileptic.X's nodes are rotated 90 degrees from its mesh, simple_skin.gltf's joints
@@ -55,6 +56,11 @@ namespace fresa::composer {
 struct LoadOptions {
     /// |sum of weights - 1| above which a vertex is reported as not normalised.
     double weightTolerance = 1e-4;
+    /// Reverse the faces of closed components that are inside out (negative volume; see
+    /// orientClosedComponentsOutward in character.hpp), reported as a warning. The fields of
+    /// the composition and the fabrication mesh need outward faces: FBX/animation_with_skeleton.fbx
+    /// (assimp-testmodels) is such a closed, inward-facing character.
+    bool orientOutward = true;
 };
 
 struct LoadReport {

@@ -20,7 +20,11 @@
 //     of A) land in A's frame. The base is not moved (its vertices stay bit-exact).
 //  2. Per operation, on the placed characters, in queue order: computeSelection (its own
 //     hardness), BlendField, extractBlendSurface, stitchBoundaries, and transferSkinWeights
-//     onto that operation's own skeleton (seed 4.2.1 for that operation alone). Operations
+//     onto that operation's own skeleton (seed 4.2.1 for that operation alone). A Remove or
+//     Detach none of whose faces is blended (every face preserved or discarded: rigid
+//     components cut between separate meshes, e.g. BCN_Epileptic's head at B_Root_Neck_H)
+//     skips the field and the stitching: its result is its preserved faces (a warning when
+//     preserved borders then meet discarded faces and stay open). Operations
 //     never see each other's faces: the seed's reason ("multiple operations on the same
 //     models without having any interference in the field operations").
 //  3. Joining. Joint k(j) of an input is the AND over the operations on it (a joint survives
