@@ -71,11 +71,13 @@ private:
 
 #include <nlohmann/json.hpp>
 #include <tbb/parallel_for.h>
+#include <tbb/task_group.h>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <limits>
 #include <map>
 #include <numbers>
@@ -248,21 +250,30 @@ struct RoundedMesh {
 /// (so the mesh stays a closed 2-manifold), keeping the edge's smaller endpoint (by
 /// coordinates): every choice is made from the coordinates and the indices, so the result
 /// is deterministic. Stops after 12 rounds; what is left is counted in the result.
-RoundedMesh roundExact(const ESurface& m, const Eigen::Matrix3d& rot, const Vec3& off)
+/// The exact mesh with its points rounded to the nearest double (stock frame). Reads the
+/// exact values (not the lazy interval, whose midpoint depends on what was evaluated
+/// before): the same on every run. Epeck's lazy numbers are not safe to evaluate from two
+/// threads, so this runs on the chain's thread and the rest of the rounding on the copy.
+ISurface snapshotOf(const ESurface& m)
 {
     ISurface s;
-    {
-        std::vector<std::pair<ESurface::Vertex_index, ISurface::Vertex_index>> v2v;
-        CGAL::copy_face_graph(m, s, CGAL::parameters::vertex_to_vertex_output_iterator(std::back_inserter(v2v)));
-        for (const auto& [ve, vi] : v2v) {
-            const EPoint& p = m.point(ve);
-            // Round the exact value (not the lazy interval, whose midpoint depends on what was
-            // evaluated before): the nearest double, the same on every run.
-            const Vec3 q(CGAL::to_double(CGAL::exact(p.x())), CGAL::to_double(CGAL::exact(p.y())),
-                         CGAL::to_double(CGAL::exact(p.z())));
-            const Vec3 r = rot * q + off;
-            s.point(vi) = IPoint(toFloat(r.x()), toFloat(r.y()), toFloat(r.z()));
-        }
+    std::vector<std::pair<ESurface::Vertex_index, ISurface::Vertex_index>> v2v;
+    CGAL::copy_face_graph(m, s, CGAL::parameters::vertex_to_vertex_output_iterator(std::back_inserter(v2v)));
+    for (const auto& [ve, vi] : v2v) {
+        const EPoint& p = m.point(ve);
+        s.point(vi) = IPoint(CGAL::to_double(CGAL::exact(p.x())), CGAL::to_double(CGAL::exact(p.y())),
+                             CGAL::to_double(CGAL::exact(p.z())));
+    }
+    return s;
+}
+
+/// `s`: snapshotOf(the exact mesh); consumed.
+RoundedMesh roundExact(ISurface s, const Eigen::Matrix3d& rot, const Vec3& off)
+{
+    for (const auto v : s.vertices()) {
+        const IPoint& p = s.point(v);
+        const Vec3 r = rot * Vec3(p.x(), p.y(), p.z()) + off;
+        s.point(v) = IPoint(toFloat(r.x()), toFloat(r.y()), toFloat(r.z()));
     }
     RoundedMesh out;
     auto less = [](const IPoint& a, const IPoint& b) { return CGAL::compare_xyz(a, b) == CGAL::SMALLER; };
@@ -606,27 +617,82 @@ HeightField embed(const core::Mesh& model, const HeightInput& in, const Grid& gr
 
 /// The closed solid below the height field (setup frame), top vertices at
 /// max(H, M of the 8 neighbours) clamped to [zLow + 1, zHigh].
+///
+/// The top is the grid's triangulation (each cell split along its (i, j)-(i+1, j+1)
+/// diagonal) with the horizontal parts merged: a *flat* cell has its four corners at one
+/// height; a node whose four cells are all flat (and is not on the grid's border) is left
+/// out; per row of cells, each run of flat cells becomes one strip polygon between the
+/// kept nodes of its lower and upper rows, triangulated by zipping the two chains (every
+/// triangle has two nodes on one row and one on the other: none is degenerate, and every
+/// kept node on a run's rows is a vertex of the strip, so the strips of neighbouring rows
+/// share their vertices: no T-junction). The solid is the same point set as the full
+/// triangulation; the floors, treads and kept slabs, most of the grid, shrink to a few
+/// triangles per row (the booleans' cost follows the triangle count).
 core::Mesh shapeMesh(const HeightField& hf, double zLow, double zHigh)
 {
     const Grid& g = hf.grid;
-    core::Mesh m;
-    m.reserve(g.size() + 2 * static_cast<std::size_t>(g.nx + g.ny) + 1, 2 * g.size() + 8 * static_cast<std::size_t>(g.nx + g.ny));
+    std::vector<double> h(g.size());
     for (int j = 0; j < g.ny; ++j)
         for (int i = 0; i < g.nx; ++i) {
-            double h = hf.H[g.at(i, j)];
+            double v = hf.H[g.at(i, j)];
             for (int dj = -1; dj <= 1; ++dj)
                 for (int di = -1; di <= 1; ++di) {
                     const int a = i + di, b = j + dj;
-                    if (a >= 0 && b >= 0 && a < g.nx && b < g.ny) h = std::max(h, hf.M[g.at(a, b)]);
+                    if (a >= 0 && b >= 0 && a < g.nx && b < g.ny) v = std::max(v, hf.M[g.at(a, b)]);
                 }
-            h = std::clamp(h, zLow + 1.0, zHigh);
-            m.addVertex({g.x0 + i * g.cell, g.y0 + j * g.cell, h});
+            h[g.at(i, j)] = std::clamp(v, zLow + 1.0, zHigh);
         }
-    auto top = [&](int i, int j) { return static_cast<core::Index>(g.at(i, j)); };
-    for (int j = 0; j + 1 < g.ny; ++j)
-        for (int i = 0; i + 1 < g.nx; ++i) {
-            m.addTriangle(top(i, j), top(i + 1, j), top(i + 1, j + 1));
-            m.addTriangle(top(i, j), top(i + 1, j + 1), top(i, j + 1));
+    const int cx = g.nx - 1, cy = g.ny - 1;  // cells
+    std::vector<char> flat(static_cast<std::size_t>(cx) * static_cast<std::size_t>(cy), 0);
+    auto cellAt = [&](int i, int j) { return static_cast<std::size_t>(j) * static_cast<std::size_t>(cx) + static_cast<std::size_t>(i); };
+    for (int j = 0; j < cy; ++j)
+        for (int i = 0; i < cx; ++i) {
+            const double z = h[g.at(i, j)];
+            flat[cellAt(i, j)] = h[g.at(i + 1, j)] == z && h[g.at(i, j + 1)] == z && h[g.at(i + 1, j + 1)] == z;
+        }
+    constexpr core::Index kNone = std::numeric_limits<core::Index>::max();
+    std::vector<core::Index> vid(g.size(), kNone);
+    core::Mesh m;
+    for (int j = 0; j < g.ny; ++j)
+        for (int i = 0; i < g.nx; ++i) {
+            const bool inner = i > 0 && j > 0 && i < cx && j < cy;
+            if (inner && flat[cellAt(i - 1, j - 1)] && flat[cellAt(i, j - 1)] && flat[cellAt(i - 1, j)] && flat[cellAt(i, j)])
+                continue;
+            vid[g.at(i, j)] = m.addVertex({g.x0 + i * g.cell, g.y0 + j * g.cell, h[g.at(i, j)]});
+        }
+    auto top = [&](int i, int j) { return vid[g.at(i, j)]; };
+    std::vector<core::Index> lower, upper;
+    for (int j = 0; j < cy; ++j)
+        for (int i = 0; i < cx;) {
+            if (!flat[cellAt(i, j)]) {
+                m.addTriangle(top(i, j), top(i + 1, j), top(i + 1, j + 1));
+                m.addTriangle(top(i, j), top(i + 1, j + 1), top(i, j + 1));
+                ++i;
+                continue;
+            }
+            int e = i;
+            while (e < cx && flat[cellAt(e, j)]) ++e;  // cells [i, e) flat; nodes i and e are kept
+            lower.clear();
+            upper.clear();
+            for (int k = i; k <= e; ++k) {
+                if (top(k, j) != kNone) lower.push_back(top(k, j));
+                if (top(k, j + 1) != kNone) upper.push_back(top(k, j + 1));
+            }
+            // Zip: advance along the chain whose next node has the smaller x (ties: lower).
+            std::size_t a = 0, b = 0;
+            while (a + 1 < lower.size() || b + 1 < upper.size()) {
+                const bool advanceLower =
+                    b + 1 >= upper.size() ||
+                    (a + 1 < lower.size() && m.vertices[lower[a + 1]].x() <= m.vertices[upper[b + 1]].x());
+                if (advanceLower) {
+                    m.addTriangle(lower[a], lower[a + 1], upper[b]);
+                    ++a;
+                } else {
+                    m.addTriangle(lower[a], upper[b + 1], upper[b]);
+                    ++b;
+                }
+            }
+            i = e;
         }
     // Boundary loop, counter-clockwise seen from +Z.
     std::vector<std::pair<int, int>> loop;
@@ -648,6 +714,21 @@ core::Mesh shapeMesh(const HeightField& hf, double zLow, double zHigh)
     }
     return m;
 }
+
+/// mm that the air clearing goes past the plane where the opposite setup's clearing stops
+/// (the rotation-axis plane for the sides, the mid length for the ends). With the floors
+/// exactly on those planes, every side setup's floor contains the rotation axis: where the
+/// axis runs through air (a hole, a gap between ears), the material that the floors leave
+/// is a wedge whose edge is the axis, and the next setup's floor through the same line cuts
+/// it down to a segment or to two wedges touching along the axis; two opposite setups (or
+/// the two ends) leave a sheet of no thickness. The exact intersection of such solids is
+/// not a 2-manifold and the boolean fails (kitten: side-a087; 3holes: side-a186). Clearing
+/// a little past the plane makes the removals overlap instead of touching: air far
+/// from every later chart comes off completely, and the model is never reached (air
+/// columns miss it, and H >= M). A quarter cell: far above the float rounding of the
+/// outputs, below the grid's tolerance; reachedArea ignores reaches this shallow (the strip
+/// of a vertical face that the overlap grazes beside the model is not a conflict).
+double clearOverlap(const FabricationParams& p) { return 0.25 * p.resolution; }
 
 /// One setup to build: its frame, charts, classes.
 struct SetupPlan {
@@ -751,7 +832,8 @@ std::vector<signed char> classesFor(const Context& c, const std::vector<char>& d
     return cls;
 }
 
-/// Area of the faces in `faces` whose outward nudge lies in the setup's removed region.
+/// Area of the faces in `faces` whose outward nudge (one cell) lies in the setup's removed
+/// region deeper than clearOverlap.
 double reachedArea(const Context& c, const SetupPlan& s, const HeightField& hf, const std::vector<std::uint32_t>& faces,
                    std::vector<char>* mark)
 {
@@ -760,7 +842,7 @@ double reachedArea(const Context& c, const SetupPlan& s, const HeightField& hf, 
     for (auto f : faces) {
         if (c.area[f] <= 0) continue;
         const Vec3 q = s.rot * (c.centroid[f] + eps * c.normal[f]) + s.off;
-        if (q.z() > hf.at(q.x(), q.y()) + 1e-9) {
+        if (q.z() > hf.at(q.x(), q.y()) + clearOverlap(c.params) + 1e-9) {
             if (mark) {
                 if ((*mark)[f]) continue;
                 (*mark)[f] = 1;
@@ -884,7 +966,7 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
         hi.rot = sides[k].rot;
         hi.off = sides[k].off;
         hi.faceClass = classesFor(c, done);
-        hi.airFloor = 0.0;
+        hi.airFloor = -clearOverlap(params);
         hi.clearAir = params.clearAir;
         hi.zLow = sideLow;
         hi.zHigh = sideHigh;
@@ -923,18 +1005,32 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
         std::sort(ids.begin(), ids.end());
         return ids;
     };
-    auto roundedOf = [&](const ESurface& exact, const std::string& name, const char* what, const Eigen::Matrix3d& rot,
-                         const Vec3& off) {
-        RoundedMesh r = roundExact(exact, rot, off);
-        if (r.badFaces + r.coincident + r.nonManifold + r.boundary > 0)
-            fab.warnings.push_back("setup " + name + " " + what + ": after rounding to float, " +
-                                   std::to_string(r.badFaces) + " degenerate or self-intersecting faces, " +
-                                   std::to_string(r.coincident) + " coincident vertices, " +
-                                   std::to_string(r.nonManifold + r.boundary) +
-                                   " non-manifold or boundary elements are left (" +
-                                   std::to_string(r.collapsedEdges) + " edges collapsed or flipped)");
-        return std::move(r.mesh);
+    // Rounding the outputs to float and repairing them (roundExact) depends only on an
+    // exact mesh's snapshot, not on the chain: it runs in TBB tasks beside the next
+    // booleans. Each task writes its own slot; the slots go into the setups, and their
+    // warnings into fab.warnings, in milling order after the chain (deterministic).
+    struct Pending {
+        std::string name;
+        Eigen::Matrix3d rot;
+        Vec3 off;
+        ISurface stockSnap, targetSnap;
+        RoundedMesh stock, target;
+        bool canonical = true;
     };
+    std::deque<Pending> pending;  // one per setup, in milling order (stable addresses)
+    tbb::task_group rounding;
+    struct WaitGuard {  // a throw (cancel, failed boolean) must not leave tasks running
+        tbb::task_group& g;
+        ~WaitGuard()
+        {
+            g.cancel();
+            try {
+                g.wait();
+            } catch (...) {  // the exception already on its way is the one to report
+            }
+        }
+    } waitGuard{rounding};
+    ISurface currentSnap = snapshotOf(current);
     auto intersectStep = [&](const std::string& name, const core::Mesh& shapeSetup, const Eigen::Matrix3d& rot,
                              const Vec3& off, FabricationSetup& out) {
         // The shape into the stock frame (doubles: it is an input), then current ∩ shape.
@@ -947,19 +1043,24 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
         // cocircular points that choice shows in the output. A fixed seed per operation
         // makes the meshes the same on every run.
         CGAL::get_default_random() = CGAL::Random(20211);
+        Pending& pd = pending.emplace_back();
+        pd.name = name;
+        pd.rot = rot;
+        pd.off = off;
         // The stock before the corefinement refines it: the previous target, canonical.
-        const core::Mesh stockRounded = roundedOf(current, name, "stock", rot, off);
+        pd.stockSnap = currentSnap;
+        rounding.run([&pd] { pd.stock = roundExact(std::move(pd.stockSnap), pd.rot, pd.off); });
         const double stockVolume = exactVolume(current);
         const bool ok = PMP::corefine_and_compute_intersection(current, shape, result);
         if (!ok || result.is_empty() || !CGAL::is_closed(result))
             throw core::InputError("fabrication: the boolean of setup " + name +
                                    " failed (stock ∩ embedded shape is not a closed manifold); try another --fab-resolution");
         settleExact(result);
-        if (!canonicalizeExact(result))
-            fab.warnings.push_back("setup " + name + ": the target could not be put in canonical order (a vertex joins two sheets); its mesh may differ between runs");
+        pd.canonical = canonicalizeExact(result);
         // Only the outputs are rounded; `current` (exact) goes on to the next operation.
-        out.target = roundedOf(result, name, "target", rot, off);
-        out.stock = stockRounded;
+        currentSnap = snapshotOf(result);
+        pd.targetSnap = currentSnap;
+        rounding.run([&pd] { pd.target = roundExact(std::move(pd.targetSnap), pd.rot, pd.off); });
         out.shape = shapeSetup;
         // Volumes of the exact meshes (their points to double, stock frame): the stock of a
         // setup and the target of the one before have the same volume to the last bit.
@@ -967,6 +1068,28 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
         out.targetVolume = exactVolume(result);
         out.removedVolume = out.stockVolume - out.targetVolume;
         current = std::move(result);
+    };
+    // After the chain: the rounded meshes into the setups, the warnings in order.
+    auto collectRounded = [&] {
+        rounding.wait();
+        auto warn = [&](const RoundedMesh& r, const std::string& name, const char* what) {
+            if (r.badFaces + r.coincident + r.nonManifold + r.boundary > 0)
+                fab.warnings.push_back("setup " + name + " " + what + ": after rounding to float, " +
+                                       std::to_string(r.badFaces) + " degenerate or self-intersecting faces, " +
+                                       std::to_string(r.coincident) + " coincident vertices, " +
+                                       std::to_string(r.nonManifold + r.boundary) +
+                                       " non-manifold or boundary elements are left (" +
+                                       std::to_string(r.collapsedEdges) + " edges collapsed or flipped)");
+        };
+        for (std::size_t k = 0; k < pending.size(); ++k) {
+            Pending& pd = pending[k];
+            warn(pd.stock, pd.name, "stock");
+            if (!pd.canonical)
+                fab.warnings.push_back("setup " + pd.name + ": the target could not be put in canonical order (a vertex joins two sheets); its mesh may differ between runs");
+            warn(pd.target, pd.name, "target");
+            fab.setups[k].stock = std::move(pd.stock.mesh);
+            fab.setups[k].target = std::move(pd.target.mesh);
+        }
     };
 
     std::vector<std::uint32_t> laterFaces;
@@ -1024,7 +1147,7 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
             hi.faceClass = classesFor(c, done);
             // The material around the end comes off down to the model's mid length, where
             // the other end's clearing meets it (seed A.3.5, scrap removal).
-            hi.airFloor = (s.rot * Vec3(xMid, 0, 0) + s.off).z();
+            hi.airFloor = (s.rot * Vec3(xMid, 0, 0) + s.off).z() - clearOverlap(params);
             hi.clearAir = true;
             hi.zLow = -c.L - 2.0;
             hi.zHigh = 2.0;
@@ -1037,6 +1160,7 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
             progress.report(0.8 + 0.1 * (e + 1), "fabrication ends");
         }
     }
+    collectRounded();
     if (fab.wrongDirectionArea > 0)
         fab.warnings.push_back(fmt(fab.wrongDirectionArea) +
                                " mm^2 of the surface is reached before its own setup (milled from a non-planned direction)");

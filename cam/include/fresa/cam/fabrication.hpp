@@ -22,8 +22,13 @@
 //   the column is *done* when that top face belongs to a chart milled in setup k or before,
 //   *later* when it belongs to a later side chart or to an end region, *air* otherwise.
 //   Free columns seed the walls: done columns at M(p); with clearAir, air columns farther
-//   than `protectMargin` mm from every later column at the rotation-axis plane z = 0 (a
-//   side setup never cuts below the axis: that is the opposite side's material).
+//   than `protectMargin` mm from every later column at z = -resolution/4, a quarter cell
+//   below the rotation-axis plane (a side setup does not cut deeper: that is the opposite
+//   side's material). The quarter cell makes the clearings of different setups overlap
+//   where the axis runs through air (holes, gaps): with every floor through the axis, the
+//   material left there shrank to the axis line or to a sheet of no thickness, and the
+//   exact intersection was not a 2-manifold (issue 3: kitten, 3holes). The end setups
+//   likewise clear to a quarter cell past the model's mid length.
 //   H(p) = max(M(p), keep(p), min over free q of base(q) + g(|p - q|)),
 //   g(r) = r cot(wallAngle) for r <= firstLayerOffset, then
 //          firstLayerOffset cot(wallAngle) + stepHeight ceil((r - firstLayerOffset) / stepWidth).
@@ -35,6 +40,11 @@
 //   removes the fins the seed's walls leave between adjacent charts.
 //   The mesh's top vertices take max(H, M of the 8 neighbour nodes): a conservative
 //   (outward) approximation, so the targets contain the model dilated by up to one cell.
+//   Horizontal runs of cells (floors, treads, kept slabs) are merged into strips, so the
+//   shapes carry few triangles outside the model's top (the same solid). The conflicts
+//   (eq. A.7) ignore reaches shallower than the quarter cell.
+//   The rounding of each exact stock/target to float (and its repair) runs in TBB tasks
+//   beside the next boolean; the results do not depend on the thread count.
 //
 // Frames (all mm):
 //  - stock frame (job.hpp): rotation axis +X, Y = Z = 0 on it, stock x in [0, L];
