@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <optional>
@@ -37,8 +38,8 @@ const core::ParamTable<PlanCliParams>& planCliTable()
         {"saliency-file", &PlanCliParams::saliencyFile, "per-face saliency (one value in [0,1] per line) to use"},
         {"fabrication", &PlanCliParams::fabrication,
          "also the fabrication sequence (seed A.3.5): setups/NN-<setup>/stock.stl and target.stl per setup "
-         "(exact CGAL booleans; slow on dense models) and fabrication.json. Work in progress: on curved models the "
-         "meshes rounded to double may hold sliver faces and are not yet byte-identical between runs"},
+         "(exact CGAL booleans, rounded to float and repaired at the end; byte-identical between runs; slow on "
+         "dense models) and fabrication.json"},
     };
     return t;
 }
@@ -155,6 +156,9 @@ int runPlan(const std::vector<std::string>& words, const GuiLauncher&)
             std::printf("    #%d A=%5.1f deg %9.1f mm^2 %6zu faces\n", c.id, c.angleDeg, c.area, c.faces.size());
         }
     }
+    if (plan.boundary.lengthBefore > 0)
+        std::printf("  boundary smoothing (A.3.3, Fig. A.8): chart boundaries %.1f -> %.1f mm, %zu faces kept whole\n",
+                    plan.boundary.lengthBefore, plan.boundary.lengthAfter, plan.boundary.keptFaces);
     if (plan.recovery.restored.vertexCount() > 0)
         std::printf("  detail recovery (A.3.4): distance to the input mean %.3f %%, max %.3f %% of the bbox diagonal "
                     "(filtered %.3f %%, %.3f %%); %zu faces not visible from their chart's direction; %d sweeps\n",
@@ -208,10 +212,12 @@ int runBenchPlan(const std::string& dataDir)
 {
     std::printf("fresa bench plan  (seed Table A.1 inputs; paper: 6-core i5-8600K; here: %u threads)\n",
                 std::max(1u, std::thread::hardware_concurrency()));
-    std::printf("  A = visibility + graph-cut segmentation (boundary smoothing not yet in the pipeline);\n"
-                "  M (fabrication sequence and meshes) is not implemented yet. Ratios: paper / here.\n");
-    std::printf("  %-11s %7s | %18s | %18s | %19s | %6s | %s\n", "model", "faces", "S here/paper", "O here/paper",
-                "A here/paper", "total", "charts (paper)");
+    std::printf("  A = visibility + graph-cut segmentation + boundary smoothing (Fig. A.8);\n"
+                "  M = detail recovery + fabrication sequence (seed A.3.5: embedding, order, exact booleans,\n"
+                "  the per-setup stock/target meshes; default fabrication parameters, files not written).\n"
+                "  Cells: here/paper seconds and paper / here; total: S+O+A+M here / paper.\n");
+    std::printf("  %-11s %7s | %18s | %18s | %19s | %18s | %19s | %s\n", "model", "faces", "S here/paper",
+                "O here/paper", "A here/paper", "M here/paper", "total here/paper", "charts (paper), setups");
     int ran = 0;
     for (const auto& row : kTableA1) {
         const std::filesystem::path file = std::filesystem::path(dataDir) / row.file;
@@ -226,16 +232,27 @@ int runBenchPlan(const std::string& dataDir)
         core::NullProgress progress;
         const cam::Plan plan = cam::runPlan(core::readMesh(file), p, progress);
         const auto& t = plan.timings;
-        auto cell = [](double here, double paper) {
-            static char buf[4][64];
+        // M: the seed's phase M holds the detail recovery (timed inside runPlan) and the
+        // fabrication sequence, timed here as `fresa plan --fabrication` runs it.
+        const auto fabStart = std::chrono::steady_clock::now();
+        const cam::Fabrication fab = cam::runFabrication(
+            cam::jobPlanFrom(plan, p, cam::PlanSource{file.string(), ""}), cam::FabricationParams{}, progress);
+        const double fabSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - fabStart).count();
+        const double m = t.recovery + fabSeconds;
+        const double a = t.association + t.boundarySmoothing;
+        const double here = t.saliency + t.orientation + a + m;
+        const double paper = row.s + row.o + row.a + row.m;
+        auto cell = [](double h, double pp) {
+            static char buf[5][64];
             static int k = 0;
-            char* b = buf[k++ % 4];
-            std::snprintf(b, 64, "%5.2f/%5.2f %4.0fx", here, paper, paper / std::max(here, 1e-6));
+            char* b = buf[k++ % 5];
+            std::snprintf(b, 64, "%5.2f/%5.2f %4.0fx", h, pp, pp / std::max(h, 1e-6));
             return b;
         };
-        std::printf("  %-11s %7zu | %s | %s | %s | %5.2fs | %zu (%d)\n", row.file, plan.prepared.filtered.faceCount(),
-                    cell(t.saliency, row.s), cell(t.orientation, row.o), cell(t.association, row.a), t.total,
-                    plan.segmentation.charts.size(), row.charts);
+        std::printf("  %-11s %7zu | %s | %s | %s | %s | %6.2f/%6.2f %4.0fx | %zu (%d), %zu\n", row.file,
+                    plan.prepared.filtered.faceCount(), cell(t.saliency, row.s), cell(t.orientation, row.o),
+                    cell(a, row.a), cell(m, row.m), here, paper, paper / std::max(here, 1e-6),
+                    plan.segmentation.charts.size(), row.charts, fab.setups.size());
         ++ran;
     }
     std::printf("  peak memory %ld MiB\n", peakRssMiB());

@@ -28,10 +28,60 @@ void forEachStep(PlanP& p, Fn&& fn)
     fn(axisParamTable(), p.axis);
     fn(visibilityParamTable(), p.visibility);
     fn(segmentParamTable(), p.segment);
+    fn(boundarySmoothingParamTable(), p.boundary);
     fn(detailRecoveryParamTable(), p.recovery);
 }
 
 double faceArea(const core::Mesh& m, std::size_t f) { return 0.5 * m.faceVectorArea(f).norm(); }
+
+// Carries the plan's meshes and per-face / per-vertex results through plan.boundary's
+// refinement (each new face takes its parent's values).
+void refinePlan(Plan& plan)
+{
+    const MeshRefinement& r = plan.boundary.refinement;
+    const std::size_t oldVertices = plan.prepared.filtered.vertexCount();
+    plan.prepared.model = refineMesh(r, plan.prepared.model);
+    plan.prepared.filtered = refineMesh(r, plan.prepared.filtered);
+    const core::Mesh& mesh = plan.prepared.filtered;
+
+    Visibility& vis = plan.visibility;
+    const auto words = static_cast<std::size_t>(vis.words);
+    std::vector<std::uint64_t> bits(r.faceCount() * words);
+    for (std::size_t g = 0; g < r.faceCount(); ++g)
+        std::copy_n(vis.bits.begin() + static_cast<std::ptrdiff_t>(r.faceParent[g] * words), words,
+                    bits.begin() + static_cast<std::ptrdiff_t>(g * words));
+    vis.bits = std::move(bits);
+    vis.faces = r.faceCount();
+
+    SaliencyResult& sal = plan.saliency;
+    sal.face = refineFaceValues<double>(r, sal.face);
+    if (sal.vertex.size() == oldVertices) sal.vertex = refineVertexValues(r, sal.vertex);
+    if (sal.meanCurvature.size() == oldVertices) sal.meanCurvature = refineVertexValues(r, sal.meanCurvature);
+
+    plan.axis.topFaces = refineFaceList(r, plan.axis.topFaces);
+    plan.axis.bottomFaces = refineFaceList(r, plan.axis.bottomFaces);
+
+    Segmentation& seg = plan.segmentation;
+    seg.faceChart = plan.boundary.faceChart;
+    seg.faceDirection.resize(r.faceCount());
+    for (Chart& c : seg.charts) {
+        c.faces.clear();
+        c.area = 0;
+    }
+    seg.nonVisibleFaces.clear();
+    seg.nonVisibleArea = 0;
+    for (std::size_t g = 0; g < r.faceCount(); ++g) {
+        Chart& c = seg.charts[static_cast<std::size_t>(seg.faceChart[g])];
+        seg.faceDirection[g] = c.direction;
+        c.faces.push_back(static_cast<std::uint32_t>(g));
+        const double a = faceArea(mesh, g);
+        c.area += a;
+        if (!vis.visible(g, static_cast<std::size_t>(c.direction))) {
+            seg.nonVisibleFaces.push_back(static_cast<std::uint32_t>(g));
+            seg.nonVisibleArea += a;
+        }
+    }
+}
 
 nlohmann::ordered_json vec(const core::Vec3& v) { return nlohmann::ordered_json::array({v.x(), v.y(), v.z()}); }
 
@@ -124,9 +174,22 @@ Plan runPlan(const core::Mesh& input, const PlanParams& params, core::Progress& 
         plan.visibility = computeVisibility(mesh, scene, plan.axis.axis, params.visibility, sub);
     }
     {
-        core::SubProgress sub(progress, 0.75, 0.92);
+        core::SubProgress sub(progress, 0.75, 0.88);
         plan.segmentation = segment(mesh, plan.visibility, plan.axis, plan.saliency.face, params.segment, sub);
     }
+    plan.timings.association = since(t);
+
+    // Boundary smoothing (A.3.3, Fig. A.8): split the faces along smoothed chart boundaries
+    // and carry every per-face and per-vertex result to the refined mesh.
+    t = Clock::now();
+    if (params.boundary.enabled) {
+        core::SubProgress sub(progress, 0.88, 0.92);
+        plan.boundary = smoothBoundaries(mesh, plan.segmentation.faceChart,
+                                         visibleChartRule(plan.segmentation, plan.visibility), params.boundary, sub);
+        refinePlan(plan);
+    }
+    plan.timings.boundarySmoothing = since(t);
+    t = Clock::now();
     std::vector<char> region(mesh.faceCount(), 2);
     for (auto f : plan.axis.topFaces) region[f] = 0;
     for (auto f : plan.axis.bottomFaces) region[f] = 1;
@@ -149,7 +212,7 @@ Plan runPlan(const core::Mesh& input, const PlanParams& params, core::Progress& 
                                 " mm^2 more are milled from a direction that does not see them (small charts merged "
                                 "into their neighbours)");
     }
-    plan.timings.association = since(t);
+    plan.timings.association += since(t);
 
     // Detail recovery (A.3.4): the filtered model takes back the unfiltered differential
     // coordinates where its charts' directions still see every face (eq. A.6).
@@ -249,8 +312,23 @@ std::string planJson(const Plan& plan, const PlanParams& params, const PlanSourc
     } else {
         j["detail_recovery"] = J();
     }
+    const BoundarySmoothingResult& bs = plan.boundary;
+    const bool smoothed = bs.refinement.faceCount() > 0;
+    if (smoothed) {
+        j["boundary_smoothing"] = {{"faces_before", bs.refinement.sourceFaces},
+                                   {"faces_after", bs.refinement.faceCount()},
+                                   {"vertices_before", bs.refinement.sourceVertices},
+                                   {"vertices_after", bs.refinement.vertexCount()},
+                                   {"boundary_length_before_mm", bs.lengthBefore},
+                                   {"boundary_length_after_mm", bs.lengthAfter},
+                                   {"faces_kept_whole", bs.keptFaces}};
+    } else {
+        j["boundary_smoothing"] = J();
+    }
     J done = J::array({"prepare", "saliency", "axis", "visibility", "segmentation"});
-    J pending = J::array({"boundary smoothing"});
+    J pending = J::array();
+    if (smoothed) done.push_back("boundary smoothing");
+    else pending.push_back("boundary smoothing");
     if (recovered) done.push_back("detail recovery");
     pending.push_back("fabrication sequence (fresa plan --fabrication)");
     j["steps_done"] = done;
@@ -266,6 +344,7 @@ std::string planTimingsJson(const Plan& plan)
                                 {"saliency_s", plan.timings.saliency},
                                 {"orientation_s", plan.timings.orientation},
                                 {"association_s", plan.timings.association},
+                                {"boundary_smoothing_s", plan.timings.boundarySmoothing},
                                 {"recovery_s", plan.timings.recovery},
                                 {"total_s", plan.timings.total}};
     return j.dump(2) + "\n";

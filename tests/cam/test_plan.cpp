@@ -78,6 +78,18 @@ TEST(Plan, RunsTheStepsAndCoversTheSurface)
     segMesh.validate("segmentation");
     EXPECT_EQ(segMesh.faceAttr.label.size(), m.faceCount());
     EXPECT_NE(cam::chartColor(0), cam::chartColor(1));
+    // Boundary smoothing (A.3.3, Fig. A.8) refined both models the same way, and every
+    // per-face result follows the refined faces.
+    const auto& bs = plan.boundary;
+    ASSERT_EQ(bs.refinement.faceCount(), m.faceCount());
+    EXPECT_GE(m.faceCount(), bs.refinement.sourceFaces);
+    EXPECT_EQ(plan.prepared.model.faceIndices, m.faceIndices);
+    EXPECT_EQ(plan.visibility.faces, m.faceCount());
+    EXPECT_LE(bs.lengthAfter, bs.lengthBefore);
+    for (std::size_t f = 0; f < m.faceCount(); ++f) {
+        const int dir = seg.faceDirection[f];
+        EXPECT_EQ(dir, seg.charts[static_cast<std::size_t>(seg.faceChart[f])].direction);
+    }
     // Detail recovery (A.3.4) ran on the filtered model: the same faces, closer to the input
     // than the filtered model, within the seed's fidelity (< 1e-2 of the diagonal on average).
     const auto& rec = plan.recovery;
@@ -100,6 +112,11 @@ TEST(Plan, JsonIsDeterministicAndRecordsTheInputs)
     EXPECT_NE(a.find("\"sha256\": \"abc\""), std::string::npos);
     EXPECT_NE(a.find("\"axis-candidates\": \"200\""), std::string::npos);
     EXPECT_EQ(a.find("_s\""), std::string::npos) << "timings must not be in plan.json";
+    EXPECT_NE(a.find("\"boundary_length_after_mm\""), std::string::npos);
+    auto noSmoothing = p;
+    noSmoothing.boundary.enabled = false;
+    const std::string c = cam::planJson(cam::runPlan(smallFigurine(), noSmoothing, progress), noSmoothing, src);
+    EXPECT_NE(c.find("\"boundary_smoothing\": null"), std::string::npos);
 }
 
 TEST(Plan, UserAxisOverridesAndMustFit)

@@ -7,9 +7,15 @@
 //   -> best rotation axis (A.3.2, eqs. A.2/A.3) phase O
 //   -> per-face visibility (A.3.2, eq. A.4)   \ phase A
 //   -> segmentation into charts (A.3.3, eqs. A.4/A.5, graph cut, small-chart merge) /
+//   -> boundary smoothing (A.3.3, Fig. A.8; boundary_smoothing.hpp): the chart boundaries are
+//      smoothed and the faces split along them. The same refinement is applied to the
+//      unfiltered and the filtered model, and every per-face result (visibility rows,
+//      saliency, top/bottom faces, charts) is carried to the new faces through their parent
+//      face, so everything after this point (detail recovery, segmentation.ply, jobs) sees a
+//      finer mesh with smoother charts. Plan::boundary keeps the refinement (parent faces).
 //   -> detail recovery (A.3.4, eq. A.6) of the filtered model under the charts' constraints
-// Boundary smoothing is not done yet; the fabrication sequence (A.3.5) runs after the plan
-// (fabrication.hpp). plan.json records which steps ran.
+// The fabrication sequence (A.3.5) runs after the plan (fabrication.hpp). plan.json records
+// which steps ran.
 //
 // Frames: the prepared model is in millimetres, centred on its bounding box. The rotation
 // axis is a unit direction in that frame. A setup's frame (for the stock/target meshes of
@@ -18,6 +24,7 @@
 #pragma once
 
 #include "fresa/cam/axis.hpp"
+#include "fresa/cam/boundary_smoothing.hpp"
 #include "fresa/cam/detail_recovery.hpp"
 #include "fresa/cam/prepare.hpp"
 #include "fresa/cam/saliency.hpp"
@@ -42,6 +49,7 @@ struct PlanParams {
     VisibilityParams visibility;
     SaliencyParams saliency;
     SegmentParams segment;
+    BoundarySmoothingParams boundary;
     DetailRecoveryParams recovery;
     std::optional<core::Vec3> userAxis;          ///< overrides the axis search
     std::filesystem::path saliencyFile;          ///< per-face saliency overriding the automatic one
@@ -62,6 +70,7 @@ struct PlanTimings {
     double saliency = 0;      ///< S
     double orientation = 0;   ///< O: the axis search
     double association = 0;   ///< A: visibility + segmentation
+    double boundarySmoothing = 0;  ///< boundary smoothing and mesh refinement (A.3.3, Fig. A.8)
     double recovery = 0;      ///< detail recovery (A.3.4; the seed counts it in its phase M)
     double total = 0;
 };
@@ -73,6 +82,10 @@ struct Plan {
     Visibility visibility;
     SaliencyResult saliency;
     Segmentation segmentation;
+    /// Boundary smoothing (A.3.3, Fig. A.8): its refinement maps the faces and vertices of
+    /// `prepared` (and of everything per face here) to those of the mesh the segmentation
+    /// saw; an empty refinement when it did not run. lengthBefore/After are on the filtered model.
+    BoundarySmoothingResult boundary;
     /// Detail recovery (A.3.4) of the filtered model under the charts' height-field
     /// constraints; empty `restored` when it did not run (turned off, or no prefilter).
     DetailRecoveryResult recovery;

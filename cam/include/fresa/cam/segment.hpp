@@ -50,7 +50,7 @@
 // are never merged away and never absorb side faces; a small side chart touching no other
 // side chart stays.
 //
-// Not yet: boundary smoothing with face splitting (Fig. A.8).
+// Boundary smoothing with face splitting (Fig. A.8) runs after this step: boundary_smoothing.hpp.
 #pragma once
 
 #include "fresa/cam/axis.hpp"
