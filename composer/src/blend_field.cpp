@@ -31,6 +31,10 @@ namespace fresa::composer {
 namespace {
 
 constexpr double kGiB = 1024.0 * 1024.0 * 1024.0;
+/// An isosurface vertex within this many voxels of its origin polygon lies on it (two
+/// marching-cubes passes, the re-extraction and F's, put the isosurface within about half a
+/// voxel of the faces it follows).
+constexpr double kOnFaceVoxels = 1.0;
 
 std::once_flag vdbInitOnce;
 
@@ -124,6 +128,22 @@ core::Mesh fromVdb(const std::vector<openvdb::Vec3s>& points, const std::vector<
     for (const auto& q : quads) mesh.addQuad(q[3], q[2], q[1], q[0]);
     for (const auto& t : triangles) mesh.addTriangle(t[2], t[1], t[0]);
     return mesh;
+}
+
+/// F where both select values are >= t: the inputs' preserved regions overlap in space, as
+/// when a donor's cut sits beside the receiver's ring of preserved shoulder faces, whose
+/// S = 1 reaches the whole band around them. Eq. 4.4 (the seed's rule here) gives the plain
+/// average, whose zero set runs between the two surfaces and misses the donor's preserved
+/// border by several voxels, so the stitching (4.2.4) finds no loop along it. The seed's
+/// intent for S close to 1 (eqs. 4.5/4.6: "as closest as possible to the original meshes")
+/// is kept for both inputs by Shepard weights W_i = S_i / d_i^2, d_i the distance to input
+/// i's closest field face: F = F_i on input i's own faces, eq. 4.4's select-weighted mean
+/// where both are equally far.
+double overlapBlend(double F1, double F2, double S1, double S2, double d1, double d2)
+{
+    const double a = S1 * d2 * d2, b = S2 * d1 * d1;  // W1, W2 times d1^2 d2^2
+    if (!(a + b > 0.0)) return d1 <= d2 ? F1 : F2;
+    return (a * F1 + b * F2) / (a + b);
 }
 
 } // namespace
@@ -505,9 +525,11 @@ BlendField::BlendField(std::vector<BlendInput> inputs, Operation operation, cons
                         const openvdb::Vec3d x(ijk.x(), ijk.y(), ijk.z());
                         const openvdb::Vec3d wp = cim.xform->indexToWorld(ijk);
                         const core::Vec3 p(wp.x(), wp.y(), wp.z());
-                        const double S1 = cim.originAt(0, x, p, i1, w).select;
-                        const double S2 = cim.originAt(1, x, p, i2, w).select;
-                        if (S1 >= t && S2 < t) value = F1;                          // eq. 4.5
+                        const FieldOrigin o1 = cim.originAt(0, x, p, i1, w);
+                        const FieldOrigin o2 = cim.originAt(1, x, p, i2, w);
+                        const double S1 = o1.select, S2 = o2.select;
+                        if (S1 >= t && S2 >= t) value = overlapBlend(F1, F2, S1, S2, o1.distance, o2.distance);
+                        else if (S1 >= t && S2 < t) value = F1;                     // eq. 4.5
                         else if (S1 < t && S2 >= t) value = F2;                     // eq. 4.6
                         else if (S1 <= 1 - t && S2 <= 1 - t) value = 0.5 * (F1 + F2);  // eq. 4.7
                         else value = (S1 * F1 + S2 * F2) / (S1 + S2);                // eq. 4.4
@@ -581,6 +603,7 @@ BlendSurface extractBlendSurface(const BlendField& field, core::Progress& progre
     });
     progress.check();
     const auto& inputs = field.inputs();
+    const double onFace = field.statistics().voxelSize * kOnFaceVoxels;
     std::vector<std::int8_t> originInput(V, -1);
     std::vector<std::uint8_t> deleted(V, 0);
     for (std::size_t v = 0; v < V; ++v) {
@@ -589,15 +612,51 @@ BlendSurface extractBlendSurface(const BlendField& field, core::Progress& progre
             if (origins[v][i].face >= 0 && (best < 0 || origins[v][i].distance < origins[v][best].distance))
                 best = int(i);
         originInput[v] = std::int8_t(best);
+        // The seed deletes a vertex whose origin polygon is preserved. With two inputs, only
+        // where the vertex lies on that face (within onFace, 1 voxel): between close inputs
+        // (a replace whose cuts are near each other, a donor's cut beside the receiver's
+        // preserved shoulder, whose S = 1 ring reaches it) the blend of both passes beside
+        // a preserved face, and deleting it punched holes in the new surface or cut it
+        // along its length (one border loop along both cuts, issue #8). With one input,
+        // the seed's rule as is: the re-extracted surface may run more than a voxel off the
+        // ring faces it follows, and nothing else is near.
         if (best >= 0 && inputs[best].faceClass[std::size_t(origins[v][best].face)] == FaceClass::Preserved)
-            deleted[v] = 1;
+            deleted[v] = inputs.size() == 1 || origins[v][best].distance <= onFace;
     }
-    std::vector<std::uint8_t> used(V, 0);
-    std::vector<std::size_t> keptFaces;
+    std::vector<std::size_t> candidateFaces;
     for (std::size_t f = 0; f < closed.faceCount(); ++f) {
         bool keep = true;
         for (core::Index v : closed.face(f)) keep = keep && !deleted[v];
-        if (!keep) continue;
+        if (keep) candidateFaces.push_back(f);
+    }
+    // A remaining component none of whose vertices comes from a face that is not preserved
+    // holds no new surface: it is a closure the winding number added beyond the ring of
+    // preserved faces (its vertices lie away from every face, so they were not deleted).
+    std::vector<core::Index> parent(V);
+    for (std::size_t v = 0; v < V; ++v) parent[v] = static_cast<core::Index>(v);
+    auto find = [&](core::Index x) {
+        while (parent[x] != x) x = parent[x] = parent[parent[x]];
+        return x;
+    };
+    for (std::size_t f : candidateFaces) {
+        const auto idx = closed.face(f);
+        for (std::size_t k = 1; k < idx.size(); ++k) {
+            const core::Index a = find(idx[0]), b = find(idx[k]);
+            if (a != b) parent[std::max(a, b)] = std::min(a, b);
+        }
+    }
+    std::vector<std::uint8_t> newSurface(V, 0);
+    for (std::size_t f : candidateFaces)
+        for (core::Index v : closed.face(f)) {
+            const int i = originInput[v];
+            if (i >= 0 && inputs[std::size_t(i)].faceClass[std::size_t(origins[v][std::size_t(i)].face)] !=
+                              FaceClass::Preserved)
+                newSurface[find(v)] = 1;
+        }
+    std::vector<std::uint8_t> used(V, 0);
+    std::vector<std::size_t> keptFaces;
+    for (std::size_t f : candidateFaces) {
+        if (!newSurface[find(closed.face(f)[0])]) continue;
         keptFaces.push_back(f);
         for (core::Index v : closed.face(f)) used[v] = 1;
     }

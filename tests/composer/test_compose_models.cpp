@@ -1,4 +1,4 @@
-// Regression tests of compose() on the assimp test characters that failed before: the inside-out FBX and BCN's unblended head detach.
+// Regression tests of compose() on the assimp test characters that failed before: the inside-out FBX, BCN's unblended head detach, BCN's arm replaced by Testwuson's.
 // SPDX-License-Identifier: GPL-3.0-or-later
 #include "fresa/composer/character_io.hpp"
 #include "fresa/composer/compose.hpp"
@@ -23,6 +23,7 @@ namespace {
 const std::filesystem::path kModels = "/usr/share/assimp/models";
 const std::filesystem::path kFbx = kModels / "FBX/animation_with_skeleton.fbx";
 const std::filesystem::path kBcn = kModels / "X/BCN_Epileptic.X";
+const std::filesystem::path kWuson = kModels / "X/Testwuson.X";
 
 #define REQUIRE_MODEL(path) \
     if (!std::filesystem::exists(path)) GTEST_SKIP() << (path) << " absent (install assimp-testmodels)"
@@ -242,5 +243,103 @@ TEST(ComposeModels, BcnHeadDetachNeedsNoFieldAndKeepsTheHeadExactly)
             EXPECT_EQ(c.joints[want[k].joint].name, r.character.joints[got[k].joint].name);
             EXPECT_EQ(want[k].weight, got[k].weight);
         }
+    }
+}
+
+TEST(ComposeModels, BcnArmReplacedByTestwusonLegStitchesBothBorders)
+{
+    REQUIRE_MODEL(kBcn);
+    REQUIRE_MODEL(kWuson);
+    // Issue #8 case c: the donor's cut lies beside the receiver's preserved shoulder (both
+    // select values 1 there) and, for the forearm, the two cuts are close together. Before,
+    // the isosurface missed the donor's border (eq. 4.4's average) and the deletion of
+    // vertices whose closest face is preserved split the new surface: one border left open.
+    const Character bcn = composer::loadCharacter(kBcn);
+    const Character wuson = composer::loadCharacter(kWuson);
+    for (const auto& [receiverJoint, donorJoint] :
+         {std::pair{"B_UpperArm_Left", "ForeLeg_L_02"}, std::pair{"B_ForeArm_Left", "ForeLeg_L_03"}}) {
+        SCOPED_TRACE(receiverJoint);
+        ComposeOperation op;
+        op.operation = Operation::Replace;
+        op.input = 0;
+        op.joint = composer::findJoint(bcn, receiverJoint);
+        op.donorInput = 1;
+        op.donorJoint = composer::findJoint(wuson, donorJoint);
+        ASSERT_GE(op.joint, 0);
+        ASSERT_GE(op.donorJoint, 0);
+        core::NullProgress progress;
+        const auto r = composer::compose({bcn, wuson}, {op}, {}, progress);
+        const auto& st = r.statistics;
+        ASSERT_EQ(st.operations.size(), 1u);
+        const auto& ss = st.operations[0].stitch;
+        EXPECT_EQ(ss.preservedChains, 2u);
+        EXPECT_EQ(ss.pairs, 2u);  // each preserved border got one loop of the new surface
+        EXPECT_EQ(ss.unresolved, 0u);
+        for (const auto& w : st.warnings) ADD_FAILURE() << w;
+        const Character& out = r.character;
+        composer::validateCharacter(out, "result");
+        const auto& p = r.provenance;
+        // Weights sum to 1 everywhere.
+        std::size_t badSum = 0;
+        for (std::size_t v = 0; v < out.mesh.vertexCount(); ++v)
+            badSum += out.weights.influences(v).empty() || !(std::abs(out.weights.sum(v) - 1.0) <= 1e-12);
+        EXPECT_EQ(badSum, 0u);
+        // Preserved faces keep their corners and positions exactly (the donor's as placed).
+        const Character placed = composer::transformCharacter(wuson, p.placement[1]);
+        const Character* src[2] = {&bcn, &placed};
+        for (std::size_t f = 0; f < p.keptFaces; ++f) {
+            const int i = p.faceInput[f];
+            ASSERT_TRUE(i == 0 || i == 1);
+            const auto a = src[i]->mesh.face(std::size_t(p.sourceFace[f]));
+            const auto b = out.mesh.face(f);
+            ASSERT_EQ(a.size(), b.size());
+            for (std::size_t k = 0; k < a.size(); ++k) {
+                ASSERT_EQ(p.vertexInput[b[k]], i);
+                ASSERT_EQ(core::Index(p.sourceVertex[b[k]]), a[k]);
+                ASSERT_TRUE(out.mesh.vertices[b[k]] == src[i]->mesh.vertices[a[k]]);
+            }
+        }
+        // Preserved rows whose joints all survive under their names are copies.
+        std::size_t checked = 0, changed = 0;
+        for (std::size_t v = 0; v < out.mesh.vertexCount(); ++v) {
+            const int i = p.vertexInput[v];
+            if (i < 0) continue;
+            const auto row = src[i]->weights.influences(std::size_t(p.sourceVertex[v]));
+            if (row.size() > 4) continue;
+            std::map<std::string, double> want, got;
+            for (const auto& e : row) want[src[i]->joints[e.joint].name] = e.weight;
+            for (const auto& e : out.weights.influences(v)) got[out.joints[e.joint].name] = e.weight;
+            bool survive = got.size() == want.size();
+            for (const auto& [n, w] : want) survive = survive && got.count(n);
+            if (!survive) continue;
+            ++checked;
+            changed += got != want;
+        }
+        EXPECT_GT(checked, 1000u);
+        EXPECT_EQ(changed, 0u) << "of " << checked;
+        // The new surface: triangles, no non-manifold or misoriented edge, and no border edge
+        // of its own: its border is exactly the preserved borders (shared vertex indices).
+        std::map<std::pair<core::Index, core::Index>, std::vector<std::size_t>> uses;
+        for (std::size_t f = 0; f < out.mesh.faceCount(); ++f) {
+            const auto idx = out.mesh.face(f);
+            for (std::size_t k = 0; k < idx.size(); ++k) {
+                const core::Index a = idx[k], b = idx[(k + 1) % idx.size()];
+                uses[{std::min(a, b), std::max(a, b)}].push_back(f);
+            }
+        }
+        std::size_t newBorder = 0, nonManifold = 0;
+        for (const auto& [edge, faces] : uses) {
+            bool touchesNew = false;
+            for (std::size_t f : faces) touchesNew = touchesNew || f >= p.keptFaces;
+            if (!touchesNew) continue;
+            newBorder += faces.size() == 1;
+            nonManifold += faces.size() > 2;
+        }
+        EXPECT_GT(st.newTriangles, 100u);
+        EXPECT_EQ(newBorder, 0u);
+        EXPECT_EQ(nonManifold, 0u);
+        const auto e = edgeCounts(out.mesh);
+        EXPECT_EQ(e.nonManifold, 0u);
+        EXPECT_EQ(e.misoriented, 0u);
     }
 }

@@ -27,12 +27,25 @@
 //     Fig. 4.15c (polygonWeights); 0 where the index grid has no polygon.
 //  6. The blended field F: Replace by eqs. 4.4–4.7 with the threshold t (0.99):
 //       S1 >= t, S2 < t: F1;   S1 < t, S2 >= t: F2;   S1, S2 <= 1 - t: (F1 + F2) / 2;
+//       S1, S2 >= t: (S1 F1 / d1^2 + S2 F2 / d2^2) / (S1 / d1^2 + S2 / d2^2);
 //       otherwise (S1 F1 + S2 F2) / (S1 + S2);
-//     or, in union mode (seed 4.4.2), min(F1, F2). Remove / Detach: F = F1.
+//     d_i the distance to input i's closest field face. The both->= t case is not the
+//     seed's (which uses eq. 4.4 there, the plain average): the preserved regions overlap in
+//     space when a donor's cut lies beside the receiver's preserved ring (whose S = 1
+//     reaches the whole band), and the average's zero set misses the donor's border by
+//     several voxels (BCN_Epileptic's upper arm replaced by Testwuson's leg, issue #8); the
+//     Shepard weights give F = F_i on input i's own faces, so the isosurface runs through
+//     both preserved borders, as eqs. 4.5/4.6 intend for S close to 1.
+//     In union mode (seed 4.4.2), min(F1, F2). Remove / Detach: F = F1.
 //  7. The isosurface of F (volumeToMesh, adaptivity 0 by default) = `closed`; then
-//     "refining the isosurface": every vertex whose origin polygon (the closest of both
-//     inputs' closest polygons) is a preserved face is deleted with its faces, which leaves
-//     the blend region `surface`, whose borders lie next to the preserved borders.
+//     "refining the isosurface": a vertex whose origin polygon (the closest of both inputs'
+//     closest polygons) is a preserved face is deleted with its faces (Remove / Detach:
+//     always, the seed's rule; Replace: only when it lies within 1 voxel of that face: between
+//     close inputs the blend passes beside a preserved face of the other input and deleting
+//     it punched holes in the new surface or cut it along its length, one border loop along
+//     both cuts). Components left with no vertex whose origin is a non-preserved face (the
+//     closures beyond the ring) are dropped too. This leaves the blend region `surface`,
+//     whose borders lie next to the preserved borders.
 //
 // Units: lengths in the meshes' unit (mm for fabrication); voxel size in the same unit.
 // Default voxel size (seed 4.2.7): 0.7 x the smallest average edge length of the inputs.
@@ -165,7 +178,9 @@ private:
 /// The blend region of the isosurface (step 7) with per-vertex origins.
 struct BlendSurface {
     core::Mesh closed;   ///< the whole isosurface of F
-    core::Mesh surface;  ///< its faces none of whose vertices has a preserved origin polygon, vertices compacted
+    /// Its faces none of whose vertices is deleted (step 7: a preserved origin polygon, for a
+    /// Replace within a voxel), in components holding new surface; vertices compacted.
+    core::Mesh surface;
     std::vector<core::Index> closedVertex;    ///< per surface vertex: its index in `closed`
     std::vector<std::int8_t> originInput;     ///< per surface vertex: input of the origin polygon (-1: none)
     std::vector<std::array<FieldOrigin, 2>> origins;  ///< per surface vertex: BlendField::origin
