@@ -379,14 +379,33 @@ void finishLoadedCharacter(Character& character, const std::filesystem::path& pa
     double bindErr = 0.0;
     auto& joints = character.joints;
     std::vector<Matrix4> global(joints.size());
-    for (const int ji : preorder(joints)) {
-        const auto j = static_cast<std::size_t>(ji);
-        const int p = joints[j].parent;
+    // A joint with a bind matrix sits where it says. A joint without one but with a bound
+    // descendant sits where its first such child puts it through the file's local transform
+    // (bottom-up): Testwuson's Root has no bind matrix, and placing it from its own file rest
+    // pose left it 1.2 units from its children, whose bind pose differs from their rest pose.
+    // Other joints follow their parent (top-down).
+    const std::vector<int> order = preorder(joints);
+    std::vector<char> placed(joints.size(), 0);
+    for (std::size_t j = 0; j < joints.size(); ++j)
         if (!hasBind.empty() && hasBind[j]) {
             global[j] = joints[j].inverseBind.inverse();
-        } else {
-            global[j] = p < 0 ? joints[j].globalRest : Matrix4(global[static_cast<std::size_t>(p)] * joints[j].localRest);
+            placed[j] = 1;
         }
+    for (auto it = order.rbegin(); it != order.rend(); ++it) {
+        const auto j = static_cast<std::size_t>(*it);
+        if (placed[j]) continue;
+        for (std::size_t c = 0; c < joints.size(); ++c)
+            if (joints[c].parent == static_cast<int>(j) && placed[c]) {
+                global[j] = global[c] * joints[c].localRest.inverse();
+                placed[j] = 1;
+                break;
+            }
+    }
+    for (const int ji : order) {
+        const auto j = static_cast<std::size_t>(ji);
+        const int p = joints[j].parent;
+        if (!placed[j])
+            global[j] = p < 0 ? joints[j].globalRest : Matrix4(global[static_cast<std::size_t>(p)] * joints[j].localRest);
         const double e = (global[j] - joints[j].globalRest).cwiseAbs().maxCoeff();
         if (e > 1e-6 * std::max(1.0, joints[j].globalRest.cwiseAbs().maxCoeff())) ++bindOff;
         bindErr = std::max(bindErr, e);
