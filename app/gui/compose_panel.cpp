@@ -8,6 +8,7 @@
 #include "fresa/core/error.hpp"
 
 #include <QComboBox>
+#include <QDoubleSpinBox>
 #include <QFileDialog>
 #include <QFileInfo>
 #include <QFormLayout>
@@ -21,11 +22,16 @@
 #include <QScrollArea>
 #include <QSlider>
 #include <QTreeWidget>
+#include <QUndoCommand>
+#include <QUndoStack>
 #include <QVBoxLayout>
 
 #include <Eigen/Geometry>
 
+#include <QPointer>
+
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <map>
 #include <numbers>
@@ -54,20 +60,55 @@ std::vector<int> jointParents(const std::vector<composer::Joint>& joints)
     return p;
 }
 
-/// True when joint k lies in the subtree of `root` (k itself included).
-bool inSubtree(const std::vector<composer::Joint>& joints, int k, int root)
+bool samePlacement(const composer::DonorPlacement& a, const composer::DonorPlacement& b)
 {
-    for (std::size_t steps = 0; k >= 0 && steps <= joints.size(); ++steps) {
-        if (k == root) return true;
-        k = joints[static_cast<std::size_t>(k)].parent;
-    }
-    return false;
+    return a.translation == b.translation && a.rotationDegrees == b.rotationDegrees && a.scale == b.scale;
 }
+
+bool identityPlacement(const composer::DonorPlacement& p) { return samePlacement(p, composer::DonorPlacement{}); }
 
 } // namespace
 
+/// One undo step of the replace placement: a drag, a Reset, a setPlacement, or a run of
+/// spin-box steps (merged while they follow within ParamEditCommand's 1.5 s window).
+class PlacementCommand final : public QUndoCommand {
+public:
+    PlacementCommand(ComposePanel* panel, composer::DonorPlacement before, composer::DonorPlacement after,
+                     bool mergeable)
+        : panel_(panel), before_(std::move(before)), after_(std::move(after)), mergeable_(mergeable),
+          last_(std::chrono::steady_clock::now())
+    {
+        setText(QObject::tr("Compose: place the replaced part"));
+    }
+    void undo() override
+    {
+        if (panel_) panel_->applyPlacement(before_);
+    }
+    void redo() override
+    {
+        if (panel_) panel_->applyPlacement(after_);
+    }
+    int id() const override { return 0x636f6d70; }  // "comp"
+    bool mergeWith(const QUndoCommand* other) override
+    {
+        const auto* o = dynamic_cast<const PlacementCommand*>(other);
+        if (o == nullptr || !mergeable_ || !o->mergeable_ || o->panel_ != panel_ ||
+            o->last_ - last_ > std::chrono::milliseconds(1500))
+            return false;
+        after_ = o->after_;
+        last_ = o->last_;
+        return true;
+    }
+
+private:
+    QPointer<ComposePanel> panel_;
+    composer::DonorPlacement before_, after_;
+    bool mergeable_;
+    std::chrono::steady_clock::time_point last_;
+};
+
 ComposePanel::ComposePanel(ModelView* view, QWidget* parent)
-    : QWidget(parent), view_(view), loadButton_(new QPushButton(tr("Load character..."), this)),
+    : QWidget(parent), view_(view), ownUndo_(new QUndoStack(this)), undo_(ownUndo_), loadButton_(new QPushButton(tr("Load character..."), this)),
       showBox_(new QComboBox(this)), tree_(new QTreeWidget(this)), operationBox_(new QComboBox(this)),
       donorBox_(new QComboBox(this)), donorJointBox_(new QComboBox(this)),
       hardnessSlider_(new QSlider(Qt::Horizontal, this)), hardnessLabel_(new QLabel(this)),
@@ -135,6 +176,7 @@ ComposePanel::ComposePanel(ModelView* view, QWidget* parent)
     operationBox_->addItem(tr("Replace (by a donor's part)"), static_cast<int>(composer::Operation::Replace));
     connect(operationBox_, qOverload<int>(&QComboBox::currentIndexChanged), this, [this] {
         updateState();
+        updatePlacementPreview();
         requestPreview();
     });
     operationRows->addRow(tr("Operation"), operationBox_);
@@ -145,13 +187,69 @@ ComposePanel::ComposePanel(ModelView* view, QWidget* parent)
     connect(donorBox_, qOverload<int>(&QComboBox::currentIndexChanged), this, [this] {
         if (filling_) return;
         fillDonorJoints();
+        updatePlacementPreview();
         requestPreview();
     });
     connect(donorJointBox_, qOverload<int>(&QComboBox::currentIndexChanged), this, [this] {
-        if (!filling_) requestPreview();
+        if (filling_) return;
+        updatePlacementPreview();
+        requestPreview();
     });
     operationRows->addRow(tr("Donor"), donorBox_);
     operationRows->addRow(tr("Donor joint"), donorJointBox_);
+    // The replace placement: the spin boxes and the view's gizmo edit the same value.
+    {
+        const char* names[7] = {"placementTx", "placementTy", "placementTz", "placementRx",
+                                "placementRy", "placementRz", "placementScale"};
+        for (int k = 0; k < 7; ++k) {
+            auto* box = new QDoubleSpinBox(operationGroup);
+            box->setObjectName(QString::fromLatin1(names[k]));
+            box->setKeyboardTracking(false);
+            // Three to a row in a narrow dock: no wider than the room there is.
+            box->setSizePolicy(QSizePolicy::Ignored, QSizePolicy::Fixed);
+            box->setMinimumWidth(56);
+            if (k < 3) {
+                box->setRange(-1e6, 1e6);
+                box->setDecimals(4);
+                box->setSingleStep(0.01);
+                box->setToolTip(tr("Move the replaced part along the receiver's %1 axis (the characters' unit; mm "
+                                   "for fabrication)").arg(QChar('X' + k)));
+            } else if (k < 6) {
+                box->setRange(-180.0, 180.0);
+                box->setDecimals(1);
+                box->setSingleStep(1.0);
+                box->setWrapping(true);
+                box->setSuffix(QStringLiteral("\u00b0"));
+                box->setToolTip(tr("Turn the replaced part about the receiver's %1 axis through the joint (degrees; "
+                                   "applied X, then Y, then Z)").arg(QChar('X' + k - 3)));
+            } else {
+                box->setRange(0.01, 100.0);
+                box->setDecimals(3);
+                box->setSingleStep(0.01);
+                box->setValue(1.0);
+                box->setToolTip(tr("Scale the replaced part uniformly about the joint"));
+            }
+            connect(box, qOverload<double>(&QDoubleSpinBox::valueChanged), this, [this] {
+                if (filling_) return;
+                const composer::DonorPlacement after = spinPlacement();
+                if (!samePlacement(after, placement_)) pushPlacement(placement_, after, true);
+            });
+            placeSpin_[k] = box;
+        }
+        placeReset_ = new QPushButton(tr("Reset"), operationGroup);
+        placeReset_->setObjectName(QStringLiteral("placementReset"));
+        placeReset_->setToolTip(tr("Back to the automatic alignment: the two joints' rest poses match"));
+        connect(placeReset_, &QPushButton::clicked, this, &ComposePanel::resetPlacement);
+        auto* moveRow = new QHBoxLayout;
+        auto* turnRow = new QHBoxLayout;
+        auto* scaleRow = new QHBoxLayout;
+        for (int k = 0; k < 3; ++k) moveRow->addWidget(placeSpin_[k]), turnRow->addWidget(placeSpin_[k + 3]);
+        scaleRow->addWidget(placeSpin_[6], 1);
+        scaleRow->addWidget(placeReset_);
+        operationRows->addRow(tr("Move"), moveRow);
+        operationRows->addRow(tr("Turn"), turnRow);
+        operationRows->addRow(tr("Scale"), scaleRow);
+    }
     hardnessSlider_->setObjectName(QStringLiteral("hardnessSlider"));
     hardnessSlider_->setRange(-99, 99);  // h = value / 100, strictly inside (-1, 1)
     hardnessSlider_->setValue(0);
@@ -325,6 +423,33 @@ ComposePanel::ComposePanel(ModelView* view, QWidget* parent)
         Q_EMIT progressEnded();
         updateState();
     });
+    connect(view_, &ModelView::composePlacementMoved, this, [this](const Eigen::Matrix4d& transform, bool finished) {
+        const auto c = character(shown_);
+        const auto d = character(donorBox_->currentIndex());
+        const int dj = donorJoint();
+        if (showingResult() || !c || !d || !operableJoint(*c, joint_) || !operableJoint(*d, dj)) return;
+        composer::DonorPlacement moved;
+        try {
+            moved = placementFromTransform(transform, c->joints[std::size_t(joint_)].globalRest,
+                                           d->joints[std::size_t(dj)].globalRest);
+        } catch (const core::UsageError& e) {
+            status_->setText(tr("Placement: %1").arg(QString::fromStdString(e.what())));
+            return;
+        }
+        if (!dragStart_) dragStart_ = placement_;
+        if (!finished) {  // the part follows the gizmo already; the boxes follow quietly
+            placement_ = moved;
+            filling_ = true;
+            for (int k = 0; k < 3; ++k) placeSpin_[k]->setValue(moved.translation[k]);
+            for (int k = 0; k < 3; ++k) placeSpin_[k + 3]->setValue(moved.rotationDegrees[k]);
+            placeSpin_[6]->setValue(moved.scale);
+            filling_ = false;
+            return;
+        }
+        const composer::DonorPlacement before = *dragStart_;
+        dragStart_.reset();
+        pushPlacement(before, moved, false);
+    });
     connect(view_, &ModelView::composeJointPicked, this, [this](int figure, int joint) {
         if (!showingResult() && figure != shown_) showCharacter(figure);
         selectJoint(joint);
@@ -478,6 +603,10 @@ bool ComposePanel::showCharacter(int index)
     const bool wasResult = showingResult();
     if (index != shown_ || wasResult) joint_ = -1;
     shown_ = index;
+    // Placement steps of 1% of the character's size.
+    const double size = characters_[static_cast<std::size_t>(index)]->mesh.bounds().size().maxCoeff();
+    if (std::isfinite(size) && size > 0)
+        for (int k = 0; k < 3; ++k) placeSpin_[k]->setSingleStep(0.01 * size);
     preview_.reset();
     selector_.invalidate();
     fillShowList();
@@ -496,6 +625,7 @@ bool ComposePanel::showResult()
     preview_.reset();
     selector_.invalidate();
     posed_.clear();
+    posedJoints_ = jointPositions(result_->character.joints);
     filling_ = true;
     poseSlider_->setValue(0);
     poseLabel_->setText(QStringLiteral("0\u00b0"));
@@ -607,17 +737,8 @@ void ComposePanel::redraw(bool refit)
         const composer::Character& c = result_->character;
         ModelView::ComposeFigure f;
         f.mesh = c.mesh;
-        std::vector<core::Vec3> joints = jointPositions(c.joints);
-        if (!posed_.empty() && joint_ >= 0) {
-            f.mesh.vertices = posed_;
-            // The joints of the turned subtree move with it.
-            const core::Vec3 axis = jointAxis(c, joint_, poseAxisBox_->currentIndex());
-            const core::Vec3 pivot = joints[static_cast<std::size_t>(joint_)];
-            const Eigen::AngleAxisd turn(poseDegrees() * std::numbers::pi / 180.0, axis);
-            for (std::size_t k = 0; k < joints.size(); ++k)
-                if (inSubtree(c.joints, static_cast<int>(k), joint_)) joints[k] = pivot + turn * (joints[k] - pivot);
-        }
-        f.joints = std::move(joints);
+        if (!posed_.empty() && joint_ >= 0) f.mesh.vertices = posed_;
+        f.joints = posedJoints_.size() == c.joints.size() ? posedJoints_ : jointPositions(c.joints);
         f.parents = jointParents(c.joints);
         f.label = joint_ >= 0 ? c.name + ": weights of " + c.joints[std::size_t(joint_)].name : c.name;
         if (joint_ >= 0) {
@@ -649,7 +770,90 @@ void ComposePanel::redraw(bool refit)
     }
     view_->setComposeFigures(std::move(figures), refit);
     view_->setComposeHighlight(showingResult() ? 0 : shown_, joint_);
+    updatePlacementPreview();
 }
+
+int ComposePanel::donorJoint() const
+{
+    return donorJointBox_->currentData().isValid() ? donorJointBox_->currentData().toInt() : -1;
+}
+
+std::optional<composer::Matrix4> ComposePanel::placementTransform() const
+{
+    const auto c = character(shown_);
+    const auto d = character(donorBox_->currentIndex());
+    const int dj = donorJoint();
+    if (showingResult() || operation() != composer::Operation::Replace || !c || !d ||
+        donorBox_->currentIndex() == shown_ || !operableJoint(*c, joint_) || !operableJoint(*d, dj))
+        return std::nullopt;
+    try {
+        return composer::donorTransform(*c, joint_, *d, dj, placement_);
+    } catch (const core::UsageError&) {
+        return std::nullopt;
+    }
+}
+
+void ComposePanel::updatePlacementPreview()
+{
+    const auto transform = placementTransform();
+    if (!transform) {
+        view_->clearComposePlacement();
+        return;
+    }
+    const int donor = donorBox_->currentIndex();
+    const auto d = character(donor);
+    std::vector<double> select;  // the donor side's select values once previewed
+    if (preview_)
+        for (std::size_t k = 0; k < preview_->figures.size(); ++k)
+            if (preview_->figures[k] == donor) select = preview_->selections[k].select;
+    ModelView::ComposePlacementPart part;
+    part.mesh = detachedPart(*d, donorJoint(), select, &part.joints, &part.parents);
+    part.transform = *transform;
+    view_->setComposePlacement(shown_, std::move(part));
+}
+
+composer::DonorPlacement ComposePanel::spinPlacement() const
+{
+    composer::DonorPlacement p;
+    for (int k = 0; k < 3; ++k) p.translation[k] = placeSpin_[k]->value();
+    for (int k = 0; k < 3; ++k) p.rotationDegrees[k] = placeSpin_[k + 3]->value();
+    p.scale = placeSpin_[6]->value();
+    return p;
+}
+
+void ComposePanel::applyPlacement(const composer::DonorPlacement& p)
+{
+    placement_ = p;
+    dragStart_.reset();
+    const bool was = filling_;
+    filling_ = true;
+    for (int k = 0; k < 3; ++k) placeSpin_[k]->setValue(p.translation[k]);
+    for (int k = 0; k < 3; ++k) placeSpin_[k + 3]->setValue(p.rotationDegrees[k]);
+    placeSpin_[6]->setValue(p.scale);
+    filling_ = was;
+    const auto transform = placementTransform();
+    if (transform && view_->hasComposePlacement()) view_->setComposePlacementTransform(*transform);
+    else updatePlacementPreview();
+}
+
+void ComposePanel::pushPlacement(const composer::DonorPlacement& before, const composer::DonorPlacement& after,
+                                 bool mergeable)
+{
+    undo_->push(new PlacementCommand(this, before, after, mergeable));  // push runs redo: applies `after`
+}
+
+void ComposePanel::setPlacement(const composer::DonorPlacement& placement)
+{
+    if (!placement.translation.allFinite() || !placement.rotationDegrees.allFinite())
+        throw core::UsageError("replace placement: translation and rotation must be finite");
+    if (!(placement.scale > 0.0) || !std::isfinite(placement.scale))
+        throw core::UsageError("replace placement: scale must be positive, got " + core::formatNumber(placement.scale));
+    if (!samePlacement(placement, placement_)) pushPlacement(placement_, placement, false);
+}
+
+void ComposePanel::resetPlacement() { setPlacement(composer::DonorPlacement{}); }
+
+void ComposePanel::setUndoStack(QUndoStack* stack) { undo_ = stack != nullptr ? stack : ownUndo_; }
 
 bool ComposePanel::queueOperation()
 {
@@ -675,6 +879,7 @@ bool ComposePanel::queueOperation()
         const auto d = character(op.donorInput);
         if (!d || op.donorInput == shown_ || !operableJoint(*d, op.donorJoint))
             return refuse(tr("A replace needs a donor: another loaded character and one of its joints"));
+        op.placement = placement_;
     }
     queue_.push_back(op);
     fillQueue();
@@ -702,8 +907,16 @@ void ComposePanel::fillQueue()
         names.push_back(std::move(n));
     }
     queueList_->clear();
-    for (const composer::ComposeOperation& op : queue_)
-        queueList_->addItem(QString::fromStdString(composer::describeOperation(op, names)));
+    for (const composer::ComposeOperation& op : queue_) {
+        QString text = QString::fromStdString(composer::describeOperation(op, names));
+        if (op.operation == composer::Operation::Replace && !identityPlacement(op.placement))
+            text += tr(" (moved %1, %2, %3; turned %4\u00b0, %5\u00b0, %6\u00b0; scale %7)")
+                        .arg(op.placement.translation.x()).arg(op.placement.translation.y())
+                        .arg(op.placement.translation.z()).arg(op.placement.rotationDegrees.x())
+                        .arg(op.placement.rotationDegrees.y()).arg(op.placement.rotationDegrees.z())
+                        .arg(op.placement.scale);
+        queueList_->addItem(text);
+    }
 }
 
 composer::ComposeParams ComposePanel::composeParams() const
@@ -842,10 +1055,14 @@ void ComposePanel::setPose(double degrees)
     poseLabel_->setText(QString::fromStdString(fixed(degrees, 0)) + QStringLiteral("\u00b0"));
     if (!showingResult()) return;
     const composer::Character& c = result_->character;
-    if (joint_ >= 0 && degrees != 0.0)
-        posed_ = poseLinearBlend(c, joint_, jointAxis(c, joint_, poseAxisBox_->currentIndex()), degrees);
-    else
+    if (joint_ >= 0 && degrees != 0.0) {
+        const core::Vec3 axis = jointAxis(c, joint_, poseAxisBox_->currentIndex());
+        posed_ = poseLinearBlend(c, joint_, axis, degrees);
+        posedJoints_ = posedJointPositions(c, joint_, axis, degrees);
+    } else {
         posed_.clear();
+        posedJoints_ = jointPositions(c.joints);
+    }
     redraw(false);
 }
 
@@ -890,6 +1107,8 @@ void ComposePanel::updateState()
     hardnessSlider_->setEnabled(input);
     donorBox_->setEnabled(input && replace);
     donorJointBox_->setEnabled(input && replace);
+    for (QDoubleSpinBox* box : placeSpin_) box->setEnabled(input && replace);
+    placeReset_->setEnabled(input && replace);
     queueButton_->setEnabled(input && operableJoint(*character(shown_), joint_));
     unqueueButton_->setEnabled(queueList_->currentRow() >= 0);
     runButton_->setEnabled(!queue_.empty() && !composer_.busy());

@@ -36,10 +36,13 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 class QComboBox;
+class QDoubleSpinBox;
+class QUndoStack;
 class QLabel;
 class QListWidget;
 class QPushButton;
@@ -98,6 +101,29 @@ public:
     std::shared_ptr<const SelectionOutcome> preview() const { return preview_; }
     bool previewing() const { return selector_.busy(); }
 
+    // --- The replace placement (seed 4.1) ---------------------------------------------------
+    /// The user's move of a replace's donor part after the automatic alignment
+    /// (composer::DonorPlacement: translation in the characters' unit, rotation in degrees
+    /// about the receiver frame's X, Y, Z, uniform scale; rotation and scale about the
+    /// receiver joint). While a replace with a donor joint is set up, the donor's part
+    /// (detachedPart) is drawn over the receiver where it will go, with a box gizmo
+    /// (ModelView::setComposePlacement); the gizmo and the spin boxes ("placementTx", ...,
+    /// "placementScale") edit the same value and follow each other. queueOperation copies it
+    /// into the queued replace. One undo step per drag, per Reset, per setPlacement, and per
+    /// run of spin-box steps (merged within 1.5 s).
+    /// Throws core::UsageError for a non-finite value or a scale <= 0.
+    void setPlacement(const composer::DonorPlacement& placement);
+    const composer::DonorPlacement& placement() const { return placement_; }
+    /// Back to the automatic alignment (identity placement), one undo step.
+    void resetPlacement();
+    /// composer::donorTransform of the pending replace (the shown input's selected joint, the
+    /// donor joint, placement()); nullopt unless a complete replace is set up.
+    std::optional<composer::Matrix4> placementTransform() const;
+    /// The undo stack the placement commands go to: the window's when set (the lead wires
+    /// MainWindow::undoStack() here), else the panel's own. Not owned when set.
+    void setUndoStack(QUndoStack* stack);
+    QUndoStack* undoStack() const { return undo_; }
+
     // --- The queue ------------------------------------------------------------------------
     /// Appends the chosen operation (shown character, selected joint, hardness; donor for a
     /// replace). False, with queueFailed(message), when the joint is a root or a leaf or a
@@ -123,6 +149,9 @@ public:
     void setPoseAxis(int axis);
     double poseDegrees() const;
     const std::vector<core::Vec3>& posedPositions() const { return posed_; }
+    /// The joint positions drawn with the pose (posedJointPositions; the rest positions when
+    /// not posed). Same order as the result's joints.
+    const std::vector<core::Vec3>& posedJoints() const { return posedJoints_; }
     /// Writes the result as glTF 2.0 (.gltf or .glb) with the polygon layout OBJ beside it.
     /// Throws core::OutputError / core::InputError (the panel's button shows the message).
     composer::SaveReport saveResult(const QString& path);
@@ -166,6 +195,13 @@ private:
     void redraw(bool refit);
     void updateState();
     const composer::Character* shownCharacter_() const;
+    /// Shows `p` in the spin boxes and the view without an undo step (undo / redo, drags).
+    void applyPlacement(const composer::DonorPlacement& p);
+    void pushPlacement(const composer::DonorPlacement& before, const composer::DonorPlacement& after, bool mergeable);
+    void updatePlacementPreview();
+    composer::DonorPlacement spinPlacement() const;
+    int donorJoint() const;
+    friend class PlacementCommand;
 
     ModelView* view_;
     std::vector<std::shared_ptr<const composer::Character>> characters_;
@@ -176,7 +212,11 @@ private:
     std::shared_ptr<const SelectionOutcome> preview_;
     std::uint64_t previewRequest_ = 0;
     std::shared_ptr<const composer::ComposeResult> result_;
-    std::vector<core::Vec3> posed_;
+    std::vector<core::Vec3> posed_, posedJoints_;
+    composer::DonorPlacement placement_;
+    std::optional<composer::DonorPlacement> dragStart_;
+    QUndoStack* ownUndo_;
+    QUndoStack* undo_;
     bool filling_ = false;
 
     ParamEditors selectionEditors_, fabricationEditors_;
@@ -188,6 +228,8 @@ private:
     QComboBox* donorJointBox_;
     QSlider* hardnessSlider_;
     QLabel* hardnessLabel_;
+    QDoubleSpinBox* placeSpin_[7];  ///< tx, ty, tz, rx, ry, rz, scale
+    QPushButton* placeReset_;
     QPushButton* queueButton_;
     QListWidget* queueList_;
     QPushButton* unqueueButton_;

@@ -4,6 +4,7 @@
 #include "fresa/core/error.hpp"
 
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 
 #include <algorithm>
 #include <chrono>
@@ -161,6 +162,130 @@ std::vector<core::Vec3> poseLinearBlend(const composer::Character& character, in
         out[v] = sum.head<3>();
     }
     return out;
+}
+
+namespace {
+
+/// inSubtree[k]: joint k lies in `root`'s subtree (root included). Cycle-safe.
+std::vector<char> subtreeMask(const std::vector<composer::Joint>& joints, int root)
+{
+    std::vector<char> mask(joints.size(), 0);
+    for (std::size_t j = 0; j < joints.size(); ++j) {
+        int k = static_cast<int>(j);
+        for (std::size_t steps = 0; k >= 0 && steps <= joints.size(); ++steps) {
+            if (k == root) {
+                mask[j] = 1;
+                break;
+            }
+            k = joints[static_cast<std::size_t>(k)].parent;
+        }
+    }
+    return mask;
+}
+
+} // namespace
+
+std::vector<core::Vec3> posedJointPositions(const composer::Character& character, int joint, const core::Vec3& axis,
+                                            double degrees)
+{
+    const std::vector<char> moved = subtreeMask(character.joints, joint);
+    const Eigen::Vector3d pivot = character.joints.at(static_cast<std::size_t>(joint)).globalRest.block<3, 1>(0, 3);
+    const Eigen::Affine3d turn = Eigen::Translation3d(pivot) *
+                                 Eigen::AngleAxisd(degrees * std::numbers::pi / 180.0, axis.normalized()) *
+                                 Eigen::Translation3d(-pivot);
+    std::vector<core::Vec3> out;
+    out.reserve(character.joints.size());
+    for (std::size_t k = 0; k < character.joints.size(); ++k) {
+        const composer::Matrix4& g = character.joints[k].globalRest;
+        const composer::Matrix4 posed = moved[k] ? composer::Matrix4(turn.matrix() * g) : g;
+        out.emplace_back(posed.block<3, 1>(0, 3));
+    }
+    return out;
+}
+
+composer::DonorPlacement placementFromTransform(const composer::Matrix4& transform, const composer::Matrix4& receiverRest,
+                                                const composer::Matrix4& donorRest)
+{
+    if (!transform.allFinite() || !receiverRest.allFinite() || !donorRest.allFinite() ||
+        std::abs(donorRest.topLeftCorner<3, 3>().determinant()) < 1e-300 ||
+        std::abs(receiverRest.topLeftCorner<3, 3>().determinant()) < 1e-300)
+        throw core::UsageError("replace placement: the transform or a joint's rest pose is singular or not finite");
+    const composer::Matrix4 q = transform * donorRest * receiverRest.inverse();
+    const Eigen::Matrix3d linear = q.topLeftCorner<3, 3>();
+    const double det = linear.determinant();
+    if (!(det > 0.0)) throw core::UsageError("replace placement: the transform mirrors or collapses the part");
+    composer::DonorPlacement out;
+    out.scale = std::cbrt(det);
+    // Nearest rotation (polar factor) of linear / s.
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(linear / out.scale, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    const Eigen::Matrix3d rotation = svd.matrixU() * svd.matrixV().transpose();
+    // R = Rz(c) * Ry(b) * Rx(a): Eigen's eulerAngles(2, 1, 0) gives (c, b, a), b in [0, pi]
+    // there; written with the middle angle in [-90, 90] instead, which is the unique
+    // choice away from gimbal lock and keeps small angles small.
+    const double b = std::asin(std::clamp(-rotation(2, 0), -1.0, 1.0));
+    double a = 0.0, c = 0.0;
+    if (std::abs(rotation(2, 0)) < 1.0 - 1e-12) {
+        a = std::atan2(rotation(2, 1), rotation(2, 2));
+        c = std::atan2(rotation(1, 0), rotation(0, 0));
+    } else {  // gimbal lock: only a - c (or a + c) is defined; put it all in a
+        a = std::atan2(-rotation(1, 2), rotation(1, 1));
+        c = 0.0;
+    }
+    out.rotationDegrees = Eigen::Vector3d(a, b, c) * (180.0 / std::numbers::pi);
+    const Eigen::Vector3d p = receiverRest.topRightCorner<3, 1>();
+    out.translation = Eigen::Vector3d(q.topRightCorner<3, 1>()) + linear * p - p;
+    return out;
+}
+
+core::Mesh detachedPart(const composer::Character& character, int joint, const std::vector<double>& select,
+                        std::vector<core::Vec3>* joints, std::vector<int>* parents)
+{
+    const std::vector<char> subtree = subtreeMask(character.joints, joint);
+    const core::Mesh& mesh = character.mesh;
+    const std::size_t n = mesh.vertexCount();
+    std::vector<char> inPart(n, 0);
+    for (std::size_t v = 0; v < n; ++v) {
+        if (select.size() == n) {
+            inPart[v] = select[v] >= 0.5;
+            continue;
+        }
+        double w = 0.0;
+        for (const composer::Influence& i : character.weights.influences(v))
+            if (i.joint < subtree.size() && subtree[i.joint]) w += i.weight;
+        inPart[v] = w >= 0.5;
+    }
+    core::Mesh part;
+    part.units = mesh.units;
+    std::vector<core::Index> renumber(n, static_cast<core::Index>(-1));
+    std::vector<core::Index> face;
+    for (std::size_t f = 0; f < mesh.faceCount(); ++f) {
+        const auto corners = mesh.face(f);
+        if (!std::all_of(corners.begin(), corners.end(), [&](core::Index v) { return inPart[v] != 0; })) continue;
+        face.clear();
+        for (const core::Index v : corners) {
+            if (renumber[v] == static_cast<core::Index>(-1)) renumber[v] = static_cast<core::Index>(part.addVertex(mesh.vertices[v]));
+            face.push_back(renumber[v]);
+        }
+        part.addFace(face);
+    }
+    if (joints != nullptr || parents != nullptr) {
+        std::vector<int> index(character.joints.size(), -1);
+        std::vector<core::Vec3> p;
+        std::vector<int> up;
+        for (std::size_t k = 0; k < character.joints.size(); ++k)
+            if (subtree[k]) {
+                index[k] = static_cast<int>(p.size());
+                p.emplace_back(character.joints[k].globalRest.block<3, 1>(0, 3));
+            }
+        for (std::size_t k = 0; k < character.joints.size(); ++k)
+            if (subtree[k]) {
+                const int parent = character.joints[k].parent;
+                up.push_back(static_cast<int>(k) == joint || parent < 0 ? -1 : index[static_cast<std::size_t>(parent)]);
+            }
+        if (joints) *joints = std::move(p);
+        if (parents) *parents = std::move(up);
+    }
+    return part;
 }
 
 bool operableJoint(const composer::Character& character, int joint)

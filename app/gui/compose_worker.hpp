@@ -161,4 +161,33 @@ core::Vec3 jointAxis(const composer::Character& character, int joint, int which)
 /// (selection.hpp).
 bool operableJoint(const composer::Character& character, int joint);
 
+/// The joint positions of the pose poseLinearBlend draws (the character's unit): the
+/// translation of every posed global G'_k (R * G_k in `joint`'s subtree, G_k elsewhere), so
+/// each bone keeps its rest length and the skeleton matches the skinned surface (a vertex
+/// bound wholly to joint k at G_k's origin goes where G'_k takes it when inverseBind_k =
+/// G_k^-1). Preconditions as poseLinearBlend.
+std::vector<core::Vec3> posedJointPositions(const composer::Character& character, int joint, const core::Vec3& axis,
+                                            double degrees);
+
+/// The user's placement of a replace's donor that composer::donorTransform turns into
+/// `transform`: with A = receiverRest, B = donorRest, Q = transform * B * A^-1 is
+/// Tr(t) Tr(p) R s Tr(-p) (p = A's translation); s = cbrt(det Q_3x3) (uniform), R the
+/// nearest rotation to Q_3x3 / s, its angles in degrees for R = Rz * Ry * Rx (each in
+/// (-180, 180]), t = Q p - p. Exact (up to rounding) for any transform donorTransform
+/// makes; a non-uniform or mirroring linear part is projected onto the nearest similarity.
+/// Throws core::UsageError when transform or the rest poses are not finite, B is singular,
+/// or Q's linear part is not orientation preserving.
+composer::DonorPlacement placementFromTransform(const composer::Matrix4& transform, const composer::Matrix4& receiverRest,
+                                                const composer::Matrix4& donorRest);
+
+/// The part a detach of `joint` keeps of `character`, for the replace placement preview:
+/// the faces all of whose vertices are in the part, with the used vertices renumbered
+/// (donor frame, the character's unit). A vertex is in the part when select[v] >= 0.5 if
+/// `select` has one value per vertex (the donor side's select values, seed 4.2.2), else when
+/// its weights on `joint`'s subtree sum to >= 0.5. `joints` / `parents` receive the subtree's
+/// joint positions and parents (indices into `joints`, -1 for the part's root = `joint`).
+/// Precondition: joint in range.
+core::Mesh detachedPart(const composer::Character& character, int joint, const std::vector<double>& select,
+                        std::vector<core::Vec3>* joints = nullptr, std::vector<int>* parents = nullptr);
+
 } // namespace fresa::app

@@ -259,6 +259,8 @@ MainWindow::MainWindow(bool interactive, QWidget* parent)
     planPanel_->watch([this](const std::vector<ParamChange>& changes) { pushEdit(planPanelId, changes); });
     jobPanel_->watch([this](const std::vector<ParamChange>& changes) { pushEdit(jobPanelId, changes); });
     connect(undo_, &QUndoStack::cleanChanged, this, &MainWindow::updateModified);
+    // The Compose workspace's placement edits (the replace gizmo) are Edit > Undo steps too.
+    composePanel_->setUndoStack(undo_);
     // Model workspace: the units of a file that has none, the stock drawn around the model.
     connect(panel_, &CheckPanel::unitsChosen, this, [this](double k, core::Unit) { applyUnits(k); });
     connect(planPanel_, &PlanPanel::stockPreviewChanged, this,

@@ -59,6 +59,8 @@
 #include <vtkCommand.h>
 #include <vtkStaticCellLocator.h>
 #include <vtkBillboardTextActor3D.h>
+#include <vtkBoxRepresentation.h>
+#include <vtkBoxWidget2.h>
 
 #include <algorithm>
 #include <array>
@@ -266,6 +268,25 @@ struct ModelView::Impl {
     void buildCompose();
     void buildComposeHighlight();
     bool showingCompose() const { return scene == Scene::Compose; }
+
+    // The replace part's placement preview and its box gizmo (Compose scene).
+    int placementFigure = -1;
+    ComposePlacementPart placementPart;
+    Eigen::Matrix4d placementTransform = Eigen::Matrix4d::Identity();
+    /// The transform when the gizmo was last placed: the box's own transform is relative to it.
+    Eigen::Matrix4d placementStart = Eigen::Matrix4d::Identity();
+    vtkNew<vtkPolyDataMapper> placementSurfaceMapper, placementBoneMapper;
+    vtkNew<vtkActor> placementSurface, placementBones;
+    vtkNew<vtkBoxRepresentation> placementBox;
+    vtkNew<vtkBoxWidget2> placementWidget;
+    vtkNew<vtkCallbackCommand> placementCallback;
+    bool placementWidgetOn = false;
+    void setupComposePlacement();
+    double placementOffset() const;
+    void applyComposePlacement();
+    void placeComposeGizmo();
+    void onComposePlacementInteraction(bool finished);
+    void updateComposePlacementVisibility(bool compose);
 
     Scene scene = Scene::Model;
     double planBounds[6] = {-1, 1, -1, 1, -1, 1};
@@ -1054,6 +1075,7 @@ void ModelView::Impl::updateVisibility()
     bool composeScalars = false;
     for (const ComposeFigure& f : composeData) composeScalars = composeScalars || !f.scalar.empty();
     composeBar->SetVisibility(compose && composeScalars);
+    updateComposePlacementVisibility(compose);
 
     planActor->SetVisibility(plan && !setupShown);
     for (vtkActor* a : {setupStockActor.Get(), setupTargetActor.Get()}) a->SetVisibility(plan && setupShown);
@@ -1964,6 +1986,7 @@ void ModelView::Impl::setupComposeScene()
     // A click (not a drag) on the GL widget picks the nearest joint: ModelView::eventFilter
     // watches the Qt mouse events (the camera style still gets them all).
     widget->installEventFilter(owner);
+    setupComposePlacement();
 }
 
 bool ModelView::eventFilter(QObject* watched, QEvent* event)
@@ -2187,6 +2210,11 @@ void ModelView::setComposeFigures(std::vector<ComposeFigure> figures, bool refit
     const int was = d_->shown();
     d_->composeData = std::move(figures);
     d_->buildCompose();
+    if (d_->placementFigure >= static_cast<int>(d_->composeData.size())) d_->placementFigure = -1;
+    if (d_->placementFigure >= 0) {  // the receiver's view offset may have changed
+        d_->applyComposePlacement();
+        d_->placeComposeGizmo();
+    }
     d_->updateVisibility();
     if (d_->showingCompose() && (refit || was != d_->shown())) fit();
     else d_->render();
@@ -2245,6 +2273,219 @@ std::optional<std::pair<int, int>> ModelView::pickComposeJoint(int x, int y)
             }
         }
     return best;
+}
+
+// --- The replace part's placement (Compose scene) ----------------------------------------
+
+namespace {
+
+vtkSmartPointer<vtkMatrix4x4> toVtkMatrix(const Eigen::Matrix4d& m)
+{
+    auto out = vtkSmartPointer<vtkMatrix4x4>::New();
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) out->SetElement(r, c, m(r, c));
+    return out;
+}
+
+Eigen::Matrix4d fromVtkMatrix(vtkMatrix4x4* m)
+{
+    Eigen::Matrix4d out;
+    for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) out(r, c) = m->GetElement(r, c);
+    return out;
+}
+
+Eigen::Matrix4d offsetMatrix(double x)
+{
+    Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+    m(0, 3) = x;
+    return m;
+}
+
+} // namespace
+
+void ModelView::Impl::setupComposePlacement()
+{
+    placementSurface->SetMapper(placementSurfaceMapper);
+    vtkProperty* p = placementSurface->GetProperty();
+    p->SetColor(0.96, 0.60, 0.28);  // the incoming part: orange, apart from the clay / select colours
+    p->SetOpacity(0.92);
+    p->SetAmbient(0.15);
+    p->SetDiffuse(0.85);
+    p->SetSpecular(0.2);
+    placementSurface->PickableOff();
+    placementSurface->VisibilityOff();
+    renderer->AddActor(placementSurface);
+    placementBones->SetMapper(placementBoneMapper);
+    placementBones->GetProperty()->SetColor(1.0, 0.78, 0.45);
+    placementBones->GetProperty()->SetLineWidth(2.5);
+    placementBones->GetProperty()->SetPointSize(8.0);
+    placementBones->GetProperty()->RenderPointsAsSpheresOn();
+    placementBones->GetProperty()->LightingOff();
+    placementBones->PickableOff();
+    placementBones->VisibilityOff();
+    overlay->AddActor(placementBones);
+
+    placementBox->SetPlaceFactor(1.0);
+    placementBox->HandlesOn();
+    placementBox->GetOutlineProperty()->SetColor(1.0, 0.60, 0.15);
+    placementBox->GetOutlineProperty()->SetLineWidth(2.0);
+    placementBox->GetSelectedOutlineProperty()->SetColor(1.0, 0.90, 0.30);
+    placementBox->GetFaceProperty()->SetOpacity(0.0);
+    placementBox->GetSelectedFaceProperty()->SetColor(1.0, 0.85, 0.3);
+    placementBox->GetSelectedFaceProperty()->SetOpacity(0.12);
+    placementWidget->SetInteractor(window->GetInteractor());
+    placementWidget->SetRepresentation(placementBox);
+    placementWidget->SetDefaultRenderer(renderer);
+    placementWidget->SetCurrentRenderer(renderer);
+    // Moving single faces would scale along one axis; a placement scales uniformly.
+    placementWidget->SetMoveFacesEnabled(0);
+    placementWidget->SetPriority(1.0);  // before the camera style
+    placementCallback->SetClientData(this);
+    placementCallback->SetCallback([](vtkObject*, unsigned long event, void* client, void*) {
+        static_cast<Impl*>(client)->onComposePlacementInteraction(event == vtkCommand::EndInteractionEvent);
+    });
+    placementWidget->AddObserver(vtkCommand::InteractionEvent, placementCallback);
+    placementWidget->AddObserver(vtkCommand::EndInteractionEvent, placementCallback);
+}
+
+double ModelView::Impl::placementOffset() const
+{
+    return placementFigure >= 0 && static_cast<std::size_t>(placementFigure) < composeActors.size()
+               ? composeActors[static_cast<std::size_t>(placementFigure)].offset
+               : 0.0;
+}
+
+void ModelView::Impl::applyComposePlacement()
+{
+    const auto m = toVtkMatrix(offsetMatrix(placementOffset()) * placementTransform);
+    placementSurface->SetUserMatrix(m);
+    placementBones->SetUserMatrix(m);
+}
+
+void ModelView::Impl::placeComposeGizmo()
+{
+    core::BoundingBox box;
+    for (const core::Vec3& v : placementPart.mesh.vertices) box.extend(core::Vec3((placementTransform * v.homogeneous()).head<3>()));
+    if (!box.valid()) return;
+    const double pad = 0.03 * std::max(box.size().maxCoeff(), 1e-9);
+    const double offset = placementOffset();
+    double bounds[6] = {box.min.x() - pad + offset, box.max.x() + pad + offset, box.min.y() - pad,
+                        box.max.y() + pad,          box.min.z() - pad,          box.max.z() + pad};
+    placementBox->PlaceWidget(bounds);
+    placementStart = placementTransform;
+}
+
+void ModelView::Impl::onComposePlacementInteraction(bool finished)
+{
+    if (placementFigure < 0) return;
+    vtkNew<vtkTransform> t;
+    placementBox->GetTransform(t);
+    // The box's transform acts on the view's coordinates (the figure's offset included).
+    const Eigen::Matrix4d off = offsetMatrix(placementOffset());
+    placementTransform = offsetMatrix(-placementOffset()) * fromVtkMatrix(t->GetMatrix()) * off * placementStart;
+    applyComposePlacement();
+    render();
+    const Eigen::Matrix4d now = placementTransform;
+    Q_EMIT owner->composePlacementMoved(now, finished);
+}
+
+void ModelView::Impl::updateComposePlacementVisibility(bool compose)
+{
+    const bool show = compose && placementFigure >= 0 && !placementPart.mesh.empty();
+    placementSurface->SetVisibility(show);
+    placementBones->SetVisibility(show);
+    if (show != placementWidgetOn) {
+        placementWidgetOn = show;
+        placementWidget->SetEnabled(show ? 1 : 0);
+    }
+}
+
+void ModelView::setComposePlacement(int figure, ComposePlacementPart part)
+{
+    if (figure < 0 || static_cast<std::size_t>(figure) >= d_->composeData.size() || part.mesh.empty()) {
+        clearComposePlacement();
+        return;
+    }
+    d_->placementFigure = figure;
+    d_->placementPart = std::move(part);
+    d_->placementTransform = d_->placementPart.transform;
+    auto surface = toPolyData(d_->placementPart.mesh);
+    vtkNew<vtkPolyDataNormals> n;
+    n->SetInputData(surface);
+    n->ConsistencyOff();
+    n->AutoOrientNormalsOff();
+    n->SplittingOff();
+    n->Update();
+    auto shaded = vtkSmartPointer<vtkPolyData>::New();
+    shaded->ShallowCopy(n->GetOutput());
+    d_->placementSurfaceMapper->SetInputData(shaded);
+    d_->placementSurfaceMapper->ScalarVisibilityOff();
+    auto bones = skeletonBones(d_->placementPart.joints, d_->placementPart.parents);
+    vtkNew<vtkCellArray> verts;
+    for (vtkIdType i = 0; i < bones->GetNumberOfPoints(); ++i) verts->InsertNextCell(1, &i);
+    bones->SetVerts(verts);
+    d_->placementBoneMapper->SetInputData(bones);
+    d_->applyComposePlacement();
+    d_->updateVisibility();  // enables the gizmo first: PlaceWidget needs its renderer
+    d_->placeComposeGizmo();
+    d_->render();
+}
+
+void ModelView::setComposePlacementTransform(const Eigen::Matrix4d& transform)
+{
+    if (d_->placementFigure < 0) return;
+    d_->placementTransform = transform;
+    d_->placementPart.transform = transform;
+    d_->applyComposePlacement();
+    d_->placeComposeGizmo();
+    d_->render();
+}
+
+void ModelView::clearComposePlacement()
+{
+    d_->placementFigure = -1;
+    d_->placementPart = {};
+    d_->placementTransform = d_->placementStart = Eigen::Matrix4d::Identity();
+    d_->updateVisibility();
+    d_->render();
+}
+
+bool ModelView::hasComposePlacement() const { return d_->placementFigure >= 0; }
+
+Eigen::Matrix4d ModelView::composePlacementTransform() const { return d_->placementTransform; }
+
+std::vector<core::Vec3> ModelView::composePlacementVertices() const
+{
+    std::vector<core::Vec3> out;
+    if (d_->placementFigure < 0) return out;
+    out.reserve(d_->placementPart.mesh.vertexCount());
+    for (const core::Vec3& v : d_->placementPart.mesh.vertices)
+        out.emplace_back((d_->placementTransform * v.homogeneous()).head<3>());
+    return out;
+}
+
+void ModelView::dragComposePlacement(const Eigen::Matrix4d& delta, bool finished)
+{
+    if (d_->placementFigure < 0) return;
+    vtkNew<vtkTransform> t;
+    d_->placementBox->GetTransform(t);
+    const Eigen::Matrix4d off = offsetMatrix(d_->placementOffset());
+    const Eigen::Matrix4d box = off * delta * offsetMatrix(-d_->placementOffset()) * fromVtkMatrix(t->GetMatrix());
+    vtkNew<vtkTransform> moved;
+    moved->SetMatrix(toVtkMatrix(box));
+    d_->placementBox->SetTransform(moved);
+    d_->onComposePlacementInteraction(finished);
+}
+
+std::optional<std::pair<int, int>> ModelView::composePlacementPixel()
+{
+    if (d_->placementFigure < 0 || !d_->showingCompose()) return std::nullopt;
+    const double* b = d_->placementBox->GetBounds();
+    d_->renderer->SetWorldPoint(0.5 * (b[0] + b[1]), 0.5 * (b[2] + b[3]), 0.5 * (b[4] + b[5]), 1.0);
+    d_->renderer->WorldToDisplay();
+    const double* q = d_->renderer->GetDisplayPoint();
+    return std::pair<int, int>{static_cast<int>(std::lround(q[0])), static_cast<int>(std::lround(q[1]))};
 }
 
 QImage ModelView::grabView()

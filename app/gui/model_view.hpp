@@ -239,6 +239,38 @@ public:
     /// The display pixel of joint `joint` of figure `figure` (for tests); nullopt out of range.
     std::optional<std::pair<int, int>> composeJointPixel(int figure, int joint);
 
+    /// The incoming part of a replace (seed 4.1: "the user can then translate, rotate and
+    /// scale it"), drawn over its receiver figure where it will go, with a box gizmo
+    /// (vtkBoxWidget2) around it: drag the box (left button inside) to move it, a face (left)
+    /// to rotate it, anywhere with the right button to scale it uniformly. The part moves at
+    /// once; composePlacementMoved reports the new transform while dragging and when released.
+    struct ComposePlacementPart {
+        core::Mesh mesh;                 ///< the part's surface in the donor's model frame
+        std::vector<core::Vec3> joints;  ///< the part's joints, donor frame
+        std::vector<int> parents;        ///< per joint: parent index into `joints`, -1 for none
+        /// Donor model frame -> the receiver figure's frame (composer::donorTransform).
+        Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();
+    };
+    /// Shows `part` over figure `figure` (its view offset is applied) with the gizmo placed
+    /// around the moved part. An out-of-range figure or an empty mesh clears it.
+    void setComposePlacement(int figure, ComposePlacementPart part);
+    /// A new transform for the shown part (spin boxes, undo): the part and the gizmo move.
+    void setComposePlacementTransform(const Eigen::Matrix4d& transform);
+    void clearComposePlacement();
+    bool hasComposePlacement() const;
+    /// The part's current transform (donor frame -> receiver figure frame), a drag included.
+    Eigen::Matrix4d composePlacementTransform() const;
+    /// The moved part's vertices in the receiver figure's frame (what is drawn, without the
+    /// view offset); empty when none.
+    std::vector<core::Vec3> composePlacementVertices() const;
+    /// Applies `delta` (an affine map of the receiver figure's frame) to the gizmo's box as a
+    /// drag does and runs the gizmo's own handler (for tests and scripted use): the part
+    /// moves and composePlacementMoved(delta * transform, finished) follows.
+    void dragComposePlacement(const Eigen::Matrix4d& delta, bool finished);
+    /// The display pixel (VTK: from the bottom left) of the gizmo's centre handle; nullopt
+    /// when no part is shown or the Compose scene is not.
+    std::optional<std::pair<int, int>> composePlacementPixel();
+
     /// Renders now and returns the view's pixels (for screenshots).
     QImage grabView();
 
@@ -247,6 +279,9 @@ Q_SIGNALS:
     void brushPainted(std::size_t painted, std::size_t faces);
     /// A joint was clicked in the Compose scene: figure index, joint index.
     void composeJointPicked(int figure, int joint);
+    /// The replace part's gizmo was dragged: its new transform (donor frame -> receiver
+    /// figure frame); `finished` on the button's release (one undo step per drag).
+    void composePlacementMoved(const Eigen::Matrix4d& transform, bool finished);
 
 protected:
     void resizeEvent(QResizeEvent* event) override;
