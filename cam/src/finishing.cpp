@@ -251,6 +251,7 @@ void refineSegment(const FinishingInput& in, const core::Vec3& a, const core::Ve
 
 struct Pass {
     int line = 0;
+    int band = 0;  ///< top-down band (FinishingInput::clearanceParts)
     std::vector<core::Vec3> points;
 };
 
@@ -336,33 +337,155 @@ FinishingResult runFinishing(const FinishingInput& input, const FinishingParams&
     };
     std::vector<char> keep(xy.size(), 1);
     for (std::size_t n = 0; n < xy.size(); ++n) keep[n] = onChart(xy[n].x(), xy[n].y(), z[n]);
-    // Runs of consecutive kept samples on a line are passes.
-    std::vector<Pass> passes;
-    for (std::size_t n = 0; n < xy.size(); ++n) {
-        if (!keep[n]) continue;
-        const bool continues = n > 0 && keep[n - 1] && where[n].first == where[n - 1].first &&
-                               where[n].second == where[n - 1].second + 1;
-        if (!continues) passes.push_back({where[n].first, {}});
-        passes.back().points.emplace_back(xy[n].x(), xy[n].y(), z[n]);
-    }
-    // Split segments whose straight line would cut a convex edge between two samples.
-    const double minSplit = params.sampleStep / 256;
-    tbb::parallel_for(std::size_t(0), passes.size(), [&](std::size_t pi) {
-        std::vector<core::Vec3>& pts = passes[pi].points;
-        std::vector<core::Vec3> out;
-        out.reserve(pts.size());
-        for (std::size_t i = 0; i < pts.size(); ++i) {
-            if (i > 0) refineSegment(input, pts[i - 1], pts[i], 8, minSplit, out);
-            out.push_back(pts[i]);
+
+    // Bands (see FinishingInput::clearanceParts). Without parts: one band, the tips as dropped.
+    const HeightGrid& cs = input.clearanceStock;
+    const bool banded = !input.clearanceParts.empty() && cs.nx > 0 && cs.ny > 0;
+    if (banded && cs.z.size() != static_cast<std::size_t>(cs.nx) * cs.ny)
+        throw core::InputError("finishing: the clearance-stock grid is malformed");
+    double zHigh = -std::numeric_limits<double>::infinity(), zLow = std::numeric_limits<double>::infinity();
+    for (std::size_t n = 0; n < z.size(); ++n)
+        if (keep[n] && std::isfinite(z[n])) {
+            zHigh = std::max(zHigh, z[n]);
+            zLow = std::min(zLow, z[n]);
         }
-        pts.swap(out);
-    });
-    // Zig-zag: odd lines run backwards (their passes in reverse order, each reversed).
+    double depth = std::numeric_limits<double>::infinity();
+    int bandCount = 1;
+    if (banded && zHigh >= zLow) {
+        double lowest = std::numeric_limits<double>::infinity();
+        for (const auto& part : input.clearanceParts) {
+            if (!(part.first > 0) || !(part.second >= 0) || !std::isfinite(part.first) || !std::isfinite(part.second))
+                throw core::UsageError("finishing: a clearance part needs a diameter > 0 and a height >= 0 (mm)");
+            lowest = std::min(lowest, part.second);
+        }
+        depth = std::max(0.25, lowest - std::max(0.5, 2 * cs.cell));
+        bandCount = std::max(1, static_cast<int>(std::ceil((zHigh - zLow) / depth - 1e-9)));
+    }
+    result.bands = bandCount;
+    // The cutter's lower surface above its tip at horizontal distance d (d <= R).
+    const double rc = input.cutter.cornerRadius;
+    auto profile = [&](double d) {
+        const double flat = R - rc;
+        if (d <= flat) return 0.0;
+        const double e = std::min(d - flat, rc);
+        return rc - std::sqrt(std::max(0.0, rc * rc - e * e));
+    };
+    HeightGrid stock = banded ? cs : HeightGrid{};
+    // The target's top per cell (a needle's drop): a cell whose material bound comes within
+    // finishedTolerance of it is finished, left to the exact test of `above`.
+    std::vector<double> targetTop;
+    if (banded) {
+        targetTop = input.target->dropGrid(flatCutter(1e-3), stock.x0, stock.y0, stock.cell, stock.nx, stock.ny,
+                                           -std::numeric_limits<double>::infinity());
+        if (!(input.finishedTolerance >= 0) || !std::isfinite(input.finishedTolerance))
+            throw core::UsageError("finishing: the finished tolerance must be a length >= 0 (mm)");
+    }
+    auto finishedCell = [&](std::size_t c) { return stock.z[c] <= targetTop[c] + input.finishedTolerance; };
+    std::vector<double> prevTip(z.size(), std::numeric_limits<double>::infinity());
+    // Per band, the input that dropTool sees: the same tool and target, and the band's
+    // floor (its level, the clearance of the wider parts, the caller's minTip) as minTip.
+    std::vector<FinishingInput> bandInput(static_cast<std::size_t>(bandCount));
+    const double minSplit = params.sampleStep / 256;
+    std::vector<Pass> passes;
+    for (int k = 0; k < bandCount; ++k) {
+        FinishingInput& bi = bandInput[static_cast<std::size_t>(k)];
+        bi.target = input.target;
+        bi.cutter = input.cutter;
+        bi.above = input.above;
+        bi.floorZ = input.floorZ;
+        bi.minTip = input.minTip;
+        const bool last = k + 1 == bandCount;
+        if (banded) {
+            const double level = last ? -std::numeric_limits<double>::infinity() : zHigh - (k + 1) * depth;
+            // The finished cells hold the target (within a scallop), which `above` keeps
+            // the parts off exactly; the floor is for the material still proud of it.
+            HeightGrid proud = stock;
+            for (std::size_t c = 0; c < proud.z.size(); ++c)
+                if (finishedCell(c)) proud.z[c] = -std::numeric_limits<double>::infinity();
+            bi.minTip = toolClearanceFloor(proud, input.clearanceParts);
+            for (int j = 0; j < stock.ny; ++j)
+                for (int i = 0; i < stock.nx; ++i) {
+                    double& f = bi.minTip.z[static_cast<std::size_t>(j) * stock.nx + i];
+                    f = std::max(f, level);
+                    if (input.minTip.nx > 0) f = std::max(f, gridAt(input.minTip, stock.x0 + i * stock.cell, stock.y0 + j * stock.cell));
+                }
+        }
+        std::vector<double> tip(z.size());
+        std::vector<char> cut(z.size(), 0);
+        const int reach = banded ? static_cast<int>(std::ceil(R / stock.cell)) : 0;
+        // Calls f(cell index, distance) for the cells of `stock` whose centres lie under the
+        // cutter centred at p.
+        auto underCutter = [&](const core::Vec3& p, auto&& f) {
+            const int ci = static_cast<int>(std::floor((p.x() - stock.x0) / stock.cell + 0.5));
+            const int cj = static_cast<int>(std::floor((p.y() - stock.y0) / stock.cell + 0.5));
+            for (int jj = cj - reach; jj <= cj + reach; ++jj)
+                for (int ii = ci - reach; ii <= ci + reach; ++ii) {
+                    if (ii < 0 || jj < 0 || ii >= stock.nx || jj >= stock.ny) continue;
+                    const double d = std::hypot(stock.x0 + ii * stock.cell - p.x(), stock.y0 + jj * stock.cell - p.y());
+                    if (d <= R) f(static_cast<std::size_t>(jj) * stock.nx + ii, d);
+                }
+        };
+        tbb::parallel_for(std::size_t(0), z.size(), [&](std::size_t n) {
+            tip[n] = banded ? std::max(z[n], gridAt(bi.minTip, xy[n].x(), xy[n].y())) : z[n];
+            cut[n] = keep[n] && tip[n] < prevTip[n] - 1e-3;
+            // A sample on the target (its final height) is cut in the first band that lets it
+            // down. A sample a band holds above the target is cut only where there is
+            // material above the cutter's surface: the bands above leave the deeper regions'
+            // air alone.
+            if (!banded || !cut[n] || tip[n] <= z[n] + 1e-9) return;
+            bool material = false;
+            underCutter(core::Vec3(xy[n].x(), xy[n].y(), tip[n]),
+                        [&](std::size_t c, double d) { material = material || stock.z[c] > tip[n] + profile(d) + 1e-3; });
+            cut[n] = material;
+        });
+        // Runs of consecutive cut samples on a line are passes.
+        const std::size_t firstPass = passes.size();
+        for (std::size_t n = 0; n < xy.size(); ++n) {
+            if (!cut[n]) continue;
+            const bool continues = n > 0 && cut[n - 1] && where[n].first == where[n - 1].first &&
+                                   where[n].second == where[n - 1].second + 1;
+            if (!continues) passes.push_back({where[n].first, k, {}});
+            passes.back().points.emplace_back(xy[n].x(), xy[n].y(), tip[n]);
+        }
+        // Split segments whose straight line would cut a convex edge between two samples:
+        // the points are then the path the cutter follows.
+        tbb::parallel_for(firstPass, passes.size(), [&](std::size_t pi) {
+            std::vector<core::Vec3>& pts = passes[pi].points;
+            std::vector<core::Vec3> out;
+            out.reserve(pts.size());
+            for (std::size_t i = 0; i < pts.size(); ++i) {
+                if (i > 0) refineSegment(bi, pts[i - 1], pts[i], 8, minSplit, out);
+                out.push_back(pts[i]);
+            }
+            pts.swap(out);
+        });
+        if (!banded || last) continue;
+        // The material after this band: under the cutter along each pass (walked in steps of
+        // a fifth of the cell), at most the cutter's lower surface. The chord merge later may
+        // lift a move by up to the tolerance: added to the bound.
+        for (std::size_t n = 0; n < z.size(); ++n)
+            if (cut[n]) prevTip[n] = tip[n];
+        const double walk = stock.cell / 5;
+        const double slack = params.tolerance + 1e-3;
+        for (std::size_t pi = firstPass; pi < passes.size(); ++pi) {
+            const std::vector<core::Vec3>& pts = passes[pi].points;
+            for (std::size_t i = 0; i < pts.size(); ++i) {
+                const int steps = i == 0 ? 0 : std::max(1, static_cast<int>(std::ceil((pts[i] - pts[i - 1]).head<2>().norm() / walk)));
+                for (int t = i == 0 ? 0 : 1; t <= steps; ++t) {
+                    const core::Vec3 p = i == 0 ? pts[0] : core::Vec3(pts[i - 1] + (pts[i] - pts[i - 1]) * (double(t) / steps));
+                    underCutter(p, [&](std::size_t c, double d) { stock.z[c] = std::min(stock.z[c], p.z() + profile(d) + slack); });
+                }
+            }
+        }
+        progress.check();
+    }
+    // Zig-zag within each band: odd lines run backwards (their passes in reverse order,
+    // each reversed). The bands follow each other from the top down.
     std::vector<Pass> ordered;
     ordered.reserve(passes.size());
     for (std::size_t a = 0; a < passes.size();) {
         std::size_t b = a;
-        while (b < passes.size() && passes[b].line == passes[a].line) ++b;
+        while (b < passes.size() && passes[b].line == passes[a].line && passes[b].band == passes[a].band) ++b;
         if (passes[a].line % 2 == 0) {
             for (std::size_t k = a; k < b; ++k) ordered.push_back(std::move(passes[k]));
         } else {
@@ -396,7 +519,7 @@ FinishingResult runFinishing(const FinishingInput& input, const FinishingParams&
     Toolpath& path = result.path;
     bool first = true;
     core::Vec3 cur = core::Vec3::Zero();
-    int prevLine = -1;
+    int prevLine = -1, prevBand = -1;
     for (const Pass& pass : ordered) {
         std::vector<core::Vec3> pts = simplify(pass.points, params.tolerance);
         const core::Vec3& q = pts.front();
@@ -410,15 +533,16 @@ FinishingResult runFinishing(const FinishingInput& input, const FinishingParams&
             // Step to the next pass along the target (a cut: it can gouge nothing) when the
             // step stays on the chart; else a link.
             std::vector<core::Vec3> step;
-            if (pass.line == prevLine + 1 && dist <= 2 * result.stepover + 2 * params.sampleStep) {
+            const FinishingInput& bi = bandInput[static_cast<std::size_t>(pass.band)];
+            if (pass.band == prevBand && pass.line == prevLine + 1 && dist <= 2 * result.stepover + 2 * params.sampleStep) {
                 const int n = std::max(1, static_cast<int>(std::ceil(dist / params.sampleStep)));
                 step.push_back(cur);
                 for (int i = 1; i <= n && !step.empty(); ++i) {
                     const core::Vec3 p = cur + (q - cur) * (double(i) / n);
-                    const core::Vec3 next = i == n ? q : core::Vec3(p.x(), p.y(), dropTool(input, p.x(), p.y()));
+                    const core::Vec3 next = i == n ? q : core::Vec3(p.x(), p.y(), dropTool(bi, p.x(), p.y()));
                     if (!onChart(next.x(), next.y(), next.z())) step.clear();
                     else {
-                        refineSegment(input, step.back(), next, 8, minSplit, step);
+                        refineSegment(bi, step.back(), next, 8, minSplit, step);
                         step.push_back(next);
                     }
                 }
@@ -441,6 +565,7 @@ FinishingResult runFinishing(const FinishingInput& input, const FinishingParams&
         for (std::size_t i = 1; i < pts.size(); ++i) path.add(MoveKind::Cut, pts[i]);
         cur = pts.back();
         prevLine = pass.line;
+        prevBand = pass.band;
         ++result.passes;
         progress.check();
     }

@@ -794,14 +794,17 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
     std::vector<SideData> sideData(sides.size());
     const Cutter finishCutter = cutterOf(finish);
     const double Rb = finishCutter.diameter / 2;
-    // The shank and holder of the finishing tool are kept off the target and the roughing
-    // allowance (FinishingInput::above).
-    const std::vector<FinishingInput::ToolPart> finishAbove = toolParts(finish, 0.0);
+    // The shank and holder of the finishing tool are kept off the target (FinishingInput::
+    // above) with a margin a little above the scallop height: the finished surface they pass
+    // is the target plus its scallops (the bands' floor leaves finished cells to this test).
+    const double finishPartMargin = std::max(0.05, 2 * params.finishing.scallop);
+    const std::vector<FinishingInput::ToolPart> finishAbove = toolParts(finish, finishPartMargin);
     auto finishingInput = [&](const DropCutter* dc) {
         FinishingInput fi;
         fi.target = dc;
         fi.cutter = finishCutter;
         fi.above = finishAbove;
+        fi.finishedTolerance = finishPartMargin;
         return fi;
     };
     // The roughing floor: the flat cutter with the allowances, and its shank and holder
@@ -979,14 +982,19 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
             FinishingInput fi = finishingInput(sideData[k].dc.get());
             fi.region = sideMasks[k];
             fi.stockTop = topAfter;
-            fi.minTip = toolClearanceFloor(topAfter, widerParts(finish, topAfter.cell, 2.0));
+            // The shank and holder clear the material as each top-down band finds it
+            // (FinishingInput::clearanceParts).
+            fi.clearanceStock = topAfter;
+            fi.clearanceParts = widerParts(finish, topAfter.cell, 2.0);
             fi.floorZ = -ctx.Rs - 1;
             FinishingResult fr = finishRegion(fi, clearZ, sideCov[k], sub, 0.55);
             Operation fo = finishingOp("finishing chart" + std::string(sp.charts.size() > 1 ? "s " : " ") + chartList + " (raster " +
                       fmt(fr.rasterAngleDeg, 0) + " deg, stepover " + fmt(fr.stepover, 3) + " mm)", std::move(fr));
             fo.stockBefore = topAfter;
             job.timings.finishing += since(t0);
-            if (auto w = holderCheck(fo.path, topAfter, finish, "finishing"); !w.empty()) s.warnings.push_back(w);
+            // (No holder check of the finishing against topAfter: its bands cut that material
+            // from the top down, and keep the shank and holder off it as they find it; the
+            // verification simulates the contact.)
             finishOp = std::move(fo);
 
             // Faces of these charts the ball cannot touch from here.
@@ -1167,7 +1175,8 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         {
             HeightGrid left = ri.floor;
             for (std::size_t i = 0; i < left.z.size(); ++i) left.z[i] = std::min(0.0, left.z[i] + ctx.roughing.stepdown);
-            fi.minTip = toolClearanceFloor(left, widerParts(finish, left.cell, 2.0));
+            fi.clearanceParts = widerParts(finish, left.cell, 2.0);
+            fi.clearanceStock = std::move(left);
         }
         fi.floorZ = -moldDepth - 1;
         FinishingResult fr = finishRegion(fi, params.clearance, {cov[0], cov[1], cov[2]}, sub, 0.5);
@@ -1272,7 +1281,8 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
             {
                 HeightGrid left = ri.floor;
                 for (std::size_t i = 0; i < left.z.size(); ++i) left.z[i] = std::min(top.z[i], left.z[i] + ctx.roughing.stepdown);
-                fi.minTip = toolClearanceFloor(left, widerParts(finish, left.cell, 2.0));
+                fi.clearanceParts = widerParts(finish, left.cell, 2.0);
+                fi.clearanceStock = std::move(left);
             }
             fi.floorZ = -ctx.L;
             FinishingResult fr = finishRegion(fi, params.clearance, {cov[0], cov[1], cov[2]}, sub, 0.55);

@@ -96,6 +96,31 @@ struct FinishingInput {
     /// Optional (nx = 0: none): the lowest tip height allowed at each cell, mm (the shank and
     /// holder kept off the material that is really there; see toolClearanceFloor).
     HeightGrid minTip;
+    /// Top-down bands (issue #5, shank and holder clearance): when `clearanceParts` is not
+    /// empty and `clearanceStock` is given, the tool's wider parts are kept off the material
+    /// as it is when they get there, not as it was before the operation. A short-fluted
+    /// cutter cannot follow a steep wall in one raster: its shank, a few mm above the tip,
+    /// meets the roughing allowance and the roughing's steps that the passes further along
+    /// have not cut yet, and a floor against `clearanceStock` alone would stop the tip high
+    /// on every wall steeper than about 50 deg (fresa verify on the kitten: 1,600 mm^2 left
+    /// 0.1-1 mm proud). So the raster runs in bands, from the top down, each
+    /// `depth = min part height - max(0.5, 2 cells)` mm deep: in band k the tip goes no
+    /// lower than zHigh - k depth, and no lower than toolClearanceFloor(stock_k, parts);
+    /// stock_1 = clearanceStock, and after each band stock_{k+1} = min(stock_k, the lower
+    /// envelope of the cutter over the band's samples) (the tip at a sample plus the cutter's
+    /// profile at the cell's distance: an upper bound of what is left). Within the bands'
+    /// footprint the material above the tip's band is then the target itself, which the
+    /// `above` parts already clear exactly: the floor leaves out the cells whose material
+    /// bound is within `finishedTolerance` of the target's top there, and the caller gives
+    /// `above` at least that margin. A band cuts only the samples
+    /// where its tip is lower than the previous band's and the cutter meets material there:
+    /// nothing is milled twice, and the air the roughing cleared is not raster-cut band by
+    /// band.
+    HeightGrid clearanceStock;
+    /// The wider parts for the bands: (diameter, height of its bottom above the tip), mm.
+    std::vector<std::pair<double, double>> clearanceParts;
+    /// mm, >= 0: material within this of the target counts as finished (see above).
+    double finishedTolerance = 0.05;
     double floorZ = -1e9;                ///< mm: no cut below this (e.g. the stock's bottom)
     double wallDepth = 0.5;              ///< mm below GridMask::low a pass may still go
     double clearanceZ = 40;              ///< mm: safe plane above all material
@@ -111,6 +136,7 @@ struct FinishingResult {
     int passes = 0;             ///< cut segments
     std::size_t samples = 0;    ///< drop-cutter evaluations
     double cutLength = 0;       ///< mm
+    int bands = 1;              ///< top-down bands run (FinishingInput::clearanceParts)
 };
 
 /// The raster of one chart. The path starts with a Rapid at clearanceZ above the first

@@ -6,7 +6,7 @@
 (Stock: cylinder D26 x 30 mm, pvc)
 (Zero: X = Y = 0 on the stock's axis [centre of the end face], Z = 0 on the end)
 (face)
-(Estimated time: 0 h 03 min 10 s = 190 s)
+(Estimated time: 0 h 03 min 03 s = 183 s)
 (Stand the part in the mold of the previous program [its bottom end in the)
 (pocket, the top end up], the mold still clamped where it was milled.)
 (Keep X and Y zero at the mold's centre [the stock's axis]; zero Z on the)
@@ -879,13 +879,10 @@ G1 X6.01 Y-2.451
 G1 X5.686 Y-2.578
 G1 X5.362 Y-2.705
 G1 X-3.448 Y4.688
-G1 Z1.008
-G1 X-5.952 Y5.592
-G1 Z-4.05 F120
-G1 Z1.008 F400
+G1 X-3.899 Y4.668
+G1 X-4.351 Y4.648
 G1 X-4.803 Y4.628
-G1 Z-4.05 F120
-G1 X6.305 Y-4.692 F400
+G1 X6.305 Y-4.692
 G1 X6.01 Y-5.043
 G1 X5.716 Y-5.394
 G1 Z1.008

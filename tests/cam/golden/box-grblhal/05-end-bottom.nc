@@ -5,7 +5,7 @@
 (Tool: T3 Ball 1 mm 2-flute [finishing], D1 mm)
 (Stock: cylinder D26 x 30 mm, pvc)
 (Zero: X = Y = 0 on the stock's axis [centre of the end face], Z = 0 on the end face)
-(Estimated time: 0 h 03 min 14 s = 194 s)
+(Estimated time: 0 h 03 min 07 s = 187 s)
 (Unclamp the part from the 4th axis. Stand it on its top end face and clamp the 5 mm stub of stock cylinder there in a vise, axis vertical.)
 (Zero X and Y on the stock's axis [centre of the end face], Z on the end face.)
 (The 5 mm of stock around this end is waste: this program removes it down to the part within the tool's reach; cut the remaining stubs free by hand.)
@@ -878,13 +878,10 @@ G1 Z-4.05 F120
 G1 X-6.01 Y-5.043 F400
 G1 X-6.305 Y-4.692
 G1 X4.803 Y4.628
-G1 Z1.008
-G1 X5.952 Y5.592
-G1 Z-4.05 F120
-G1 Z1.008 F400
+G1 X4.351 Y4.648
+G1 X3.899 Y4.668
 G1 X3.448 Y4.688
-G1 Z-4.05 F120
-G1 X-6.128 Y-3.347 F400
+G1 X-6.128 Y-3.347
 G1 X-6.197 Y-3.006
 G1 X-6.265 Y-2.665
 G1 X-6.334 Y-2.324
