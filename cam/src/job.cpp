@@ -842,14 +842,29 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         sideMasks[k] = faceMask(workModel, up, 0.0, -halfW, cell, sideNx, sideNy, params.overlap, xMinModel + Rb + cell, xMaxModel - Rb - cell, cov);
         sideCov[k] = {cov[0], cov[1], cov[2]};
     }
-    auto reachable = [&](std::size_t setup, std::uint32_t f) {
+    // Points of face f (stock frame) a finishing must touch: its centroid, and with `whole`
+    // also its corners pulled a quarter of the way in (a face is declared finished only when
+    // the ball touches it all over; the centroid alone passed faces in narrow gaps that kept
+    // 2 mm of stock, fresa verify on the kitten).
+    auto facePoints = [&](std::uint32_t f, bool whole) {
+        std::vector<Vec3> pts{ctx.centroid[f]};
+        if (whole)
+            for (const core::Index v : ctx.stockModel.face(f))
+                pts.push_back(ctx.stockModel.vertices[v] + 0.25 * (ctx.centroid[f] - ctx.stockModel.vertices[v]));
+        return pts;
+    };
+    auto reachable = [&](std::size_t setup, std::uint32_t f, bool whole) {
         const Frame& fr = sides[setup].frame;
         const Vec3 n = fr.rotation * ctx.normal[f];
         if (n.z() <= 0.0) return false;
-        const Vec3 p = fr.apply(ctx.centroid[f]);
-        if (!sideMasks[setup].at(p.x(), p.y())) return false;
-        const Vec3 c = p + Rb * n;  // ball touching the face at its centroid
-        return dropTool(finishingInput(sideData[setup].dc.get()), c.x(), c.y()) <= c.z() - Rb + 0.01;
+        const FinishingInput fi = finishingInput(sideData[setup].dc.get());
+        for (const Vec3& q : facePoints(f, whole)) {
+            const Vec3 p = fr.apply(q);
+            if (!sideMasks[setup].at(p.x(), p.y())) return false;
+            const Vec3 c = p + Rb * n;  // ball touching the face there
+            if (dropTool(fi, c.x(), c.y()) > c.z() - Rb + 0.01) return false;
+        }
+        return true;
     };
     std::vector<std::size_t> order;
     {
@@ -860,7 +875,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
                 if (d == c) continue;
                 double sum = 0;
                 for (auto f : sides[d].faces)
-                    if (reachable(c, f)) sum += ctx.area[f];
+                    if (reachable(c, f, false)) sum += ctx.area[f];
                 M[c][d] = sum;
             }
         });
@@ -999,7 +1014,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
 
             // Faces of these charts the ball cannot touch from here.
             for (auto f : sp.faces)
-                if (reachable(k, f)) reached[f] = 1;
+                if (reachable(k, f, true)) reached[f] = 1;
                 else s.unreachableArea += ctx.area[f];
         }
         s.operations.push_back(std::move(ro));
@@ -1295,9 +1310,13 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
             const auto endKind = topEnd ? JobPlan::ChartInfo::Kind::Top : JobPlan::ChartInfo::Kind::Bottom;
             for (auto f : faces) {
                 const Vec3 n = s.frame.rotation * ctx.normal[f];
-                const Vec3 p = s.frame.apply(ctx.centroid[f]);
-                const Vec3 c = p + Rb * n;
-                if (mask.at(p.x(), p.y()) && dropTool(fi, c.x(), c.y()) <= c.z() - Rb + 0.01) reached[f] = 1;
+                bool ok = true;
+                for (const Vec3& q : facePoints(f, true)) {
+                    const Vec3 p = s.frame.apply(q);
+                    const Vec3 c = p + Rb * n;
+                    ok = ok && mask.at(p.x(), p.y()) && dropTool(fi, c.x(), c.y()) <= c.z() - Rb + 0.01;
+                }
+                if (ok) reached[f] = 1;
                 else if (plan.charts[static_cast<std::size_t>(plan.faceChart[f])].kind == endKind) s.unreachableArea += ctx.area[f];
             }
             s.operations.push_back(std::move(ro));
