@@ -111,6 +111,11 @@ int runPlan(const std::vector<std::string>& words, const GuiLauncher&)
         j["order_cost_mm2"] = fab->orderCost;
         j["wrong_direction_area_mm2"] = fab->wrongDirectionArea;
         j["setups"] = nlohmann::ordered_json::parse(cam::fabricationSetupsJson(*fab, files));
+        if (!files.mold.empty())
+            j["mold"] = {{"file", files.mold},
+                         {"depth_mm", fab->moldDepth},
+                         {"frame", "X and Y of the second end's setup frame (X = Y = 0 on the stock's axis), Z = 0 on "
+                                   "the block's top face; the part stands in it first end down"}};
         j["warnings"] = fab->warnings;
         core::writeFileAtomically(std::filesystem::path(cli.output) / "fabrication.json", j.dump(2) + "\n");
         for (std::size_t k = 0; k < fab->setups.size(); ++k) {
@@ -174,7 +179,7 @@ int runPlan(const std::vector<std::string>& words, const GuiLauncher&)
         for (const auto& w : fab->warnings) std::printf("  warning: %s\n", w.c_str());
     }
     std::printf("  outputs: %s/plan.json, timings.json, segmentation.ply, report.html%s\n", cli.output.c_str(),
-                fab ? ", fabrication.json, setups/" : "");
+                fab ? (fab->mold.faceCount() > 0 ? ", fabrication.json, setups/, mold.stl" : ", fabrication.json, setups/") : "");
     return Success;
 }
 

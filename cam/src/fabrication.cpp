@@ -1158,6 +1158,49 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
             fs.charts = chartIds(s.chartIndex);
             addSetup(std::move(fs), s, hf, hi.zLow, hi.zHigh);
             progress.report(0.8 + 0.1 * (e + 1), "fabrication ends");
+            if (e == 1) {
+                // The mold the part stands in while its second end is milled (seed A.3.5: "a
+                // mold for the first one to secure and align the part"), as job.cpp mills it:
+                // in the second end's X and Y, the part seen from below (the lowest model
+                // point per node), lowered so that it sits moldDepth deep in a block whose top
+                // is z = 0. The block reaches 6 mm beyond the stock all round and 8 mm below
+                // the pocket. The exact negative of the model: the job's program mills it with
+                // a seat clearance.
+                const double firstSlab = params.bottomFirst ? c.xMin : c.L - c.xMax;
+                fab.moldDepth = std::clamp(firstSlab + 2.0, 3.0, 15.0);
+                Grid mg;
+                mg.cell = params.resolution;
+                mg.x0 = mg.y0 = -(c.R + 6.0);
+                mg.nx = mg.ny = static_cast<int>(std::ceil((2 * c.R + 12.0) / mg.cell)) + 1;
+                HeightInput below = hi;
+                below.clearAir = false;
+                below.keep.clear();
+                const HeightField top = embed(c.model, below, mg, params);  // M: the model's top, second end up
+                HeightField mold;
+                mold.grid = mg;
+                mold.M.assign(mg.size(), -kInf);  // no dilation: the pocket may only be larger
+                mold.cls.assign(mg.size(), kAir);
+                double zmin = kInf;
+                for (const double m : top.M)
+                    if (m > -kInf) zmin = std::min(zmin, -m);
+                std::vector<double> floor(mg.size(), 0.0);
+                for (std::size_t k = 0; k < mg.size(); ++k)
+                    if (top.M[k] > -kInf) floor[k] = std::min(0.0, -top.M[k] - zmin - fab.moldDepth);
+                // Between the nodes the part may dip a little lower than the mesh through
+                // them: each node takes the lowest floor within one node around it.
+                mold.H.assign(mg.size(), 0.0);
+                for (int j = 0; j < mg.ny; ++j)
+                    for (int i = 0; i < mg.nx; ++i) {
+                        double v = floor[mg.at(i, j)];
+                        for (int dj = -1; dj <= 1; ++dj)
+                            for (int di = -1; di <= 1; ++di) {
+                                const int a = i + di, b = j + dj;
+                                if (a >= 0 && b >= 0 && a < mg.nx && b < mg.ny) v = std::min(v, floor[mg.at(a, b)]);
+                            }
+                        mold.H[mg.at(i, j)] = v;
+                    }
+                fab.mold = shapeMesh(mold, -(fab.moldDepth + 8.0), 0.0);
+            }
         }
     }
     collectRounded();
@@ -1189,6 +1232,10 @@ FabricationFiles writeFabrication(const Fabrication& fabrication, const std::fil
         core::writeMesh(s.stock, dir / e.stock);
         core::writeMesh(s.target, dir / e.target);
         files.setups.push_back(std::move(e));
+    }
+    if (fabrication.mold.faceCount() > 0) {
+        core::writeMesh(fabrication.mold, dir / "mold.stl");
+        files.mold = "mold.stl";
     }
     return files;
 }

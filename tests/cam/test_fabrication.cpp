@@ -212,6 +212,21 @@ TEST(Fabrication, EndsAndDeterministicFiles)
     EXPECT_FALSE(inside(last.target, toSetup({7, 0, 0})));
     EXPECT_FALSE(inside(last.target, toSetup({53, 0, 0})));
 
+    // The mold for the second end (top): the box stands first end down in a pocket
+    // moldDepth = clamp(slab 10 + 2, 3, 15) = 12 mm deep, the box's 20 x 20 section (one node
+    // wider), in a block 6 mm beyond the stock and 8 mm below the pocket.
+    expectClosed(a.mold, "mold");
+    EXPECT_DOUBLE_EQ(a.moldDepth, 12.0);
+    EXPECT_FALSE(inside(a.mold, {0, 0, -11}));      // the pocket
+    EXPECT_FALSE(inside(a.mold, {9.9, -9.9, -11.9}));  // the box's corner fits
+    EXPECT_TRUE(inside(a.mold, {0, 0, -12.5}));     // under the pocket's floor
+    EXPECT_TRUE(inside(a.mold, {15, 15, -1}));      // beside the pocket
+    EXPECT_FALSE(inside(a.mold, {0, 0, -20.5}));    // below the block
+    EXPECT_TRUE(a.mold.vertices == b.mold.vertices && a.mold.faceIndices == b.mold.faceIndices);
+    const double block = 52.0 * 52.0 * 20.0;
+    EXPECT_GT(volumeOf(a.mold), block - 26.0 * 26.0 * 12.0);
+    EXPECT_LT(volumeOf(a.mold), block - 20.0 * 20.0 * 12.0);
+
     const auto dir = std::filesystem::temp_directory_path() / "fresa_fab_test";
     std::filesystem::remove_all(dir);
     const FabricationFiles fa = writeFabrication(a, dir / "a");
@@ -219,6 +234,8 @@ TEST(Fabrication, EndsAndDeterministicFiles)
     ASSERT_EQ(fa.setups.size(), 6u);
     EXPECT_EQ(fa.setups[0].stock, "setups/01-" + a.setups[0].name + "/stock.stl");
     EXPECT_EQ(fabricationSetupsJson(a, fa), fabricationSetupsJson(b, fb));
+    EXPECT_EQ(fa.mold, "mold.stl");
+    EXPECT_TRUE(std::filesystem::is_regular_file(dir / "a" / "mold.stl"));
     auto bytes = [](const std::filesystem::path& p) {
         std::ifstream in(p, std::ios::binary);
         return std::string(std::istreambuf_iterator<char>(in), {});

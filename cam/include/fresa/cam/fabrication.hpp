@@ -114,6 +114,13 @@ struct Fabrication {
     std::vector<std::vector<double>> conflict;
     double orderCost = 0;              ///< mm^2: eq. A.8 of the chosen order
     double wrongDirectionArea = 0;     ///< mm^2: sum of FabricationSetup::conflictArea
+    /// With the end setups: the mold the part stands in, first end down, while its second
+    /// end is milled (seed A.3.5). Closed, triangles; mold frame, mm: X and Y of the second
+    /// end's setup frame (X = Y = 0 on the stock's axis), Z = 0 on the block's top face; the
+    /// pocket is the exact negative of the model's lower side, moldDepth deep (job.cpp mills
+    /// the same pocket with a seat clearance). Empty without end setups.
+    core::Mesh mold;
+    double moldDepth = 0;              ///< mm
     std::vector<std::string> warnings;
 };
 
@@ -133,11 +140,13 @@ struct FabricationFileEntry {
 };
 struct FabricationFiles {
     std::vector<FabricationFileEntry> setups;  ///< same order as Fabrication::setups
+    std::string mold;                  ///< "mold.stl", or empty without a mold
     std::string frame;                 ///< one sentence: the setup frames (for plan.json)
 };
 
 /// Writes DIR/setups/NN-<name>/stock.stl and target.stl (binary STL, atomic, NN from 01
-/// in milling order), creating the folders. Throws core::OutputError on failure.
+/// in milling order) and DIR/mold.stl when there is a mold, creating the folders. Throws
+/// core::OutputError on failure.
 FabricationFiles writeFabrication(const Fabrication& fabrication, const std::filesystem::path& dir);
 
 /// JSON text of an array, one object per setup in milling order: name, kind, a_deg,
