@@ -375,7 +375,7 @@ TEST(ToolpathsWorkspace, ScriptedScreenshotShowsTheSelectedSetupsToolpaths)
     const std::string args = "gui --open '" + demoModel().string() +
                              "' --workspace toolpaths --run --plan-set axis-candidates=60 --plan-set side-directions=12"
                              " --plan-set taubin-iterations=0 --job-set grid-cell=0.75 --job-set rest-resolution=1"
-                             " --job-set scallop=0.1 --job-set finish-sample-step=0.4 --setup 2 --size 1200x800"
+                             " --job-set scallop=0.1 --job-set finish-sample-step=0.4 --setup 4 --size 1200x800"
                              " --screenshot '" + png.string() + "'";
     const test::RunResult r = test::runFresa(args, 150);
     ASSERT_EQ(r.exitCode, 0) << r.output;
@@ -394,7 +394,8 @@ TEST(ToolpathsWorkspace, ScriptedScreenshotShowsTheSelectedSetupsToolpaths)
             if (std::abs(qRed(p) - f.r) + std::abs(qGreen(p) - f.g) + std::abs(qBlue(p) - f.b) < 24) ++finishing;
             if (qRed(p) > qGreen(p) + 40 && qGreen(p) > qBlue(p) + 30) ++orange;
         }
-    EXPECT_GT(finishing, 8);  // a small chart in this view: a few dozen pixels, sampled every 2nd
+    // Setup 4 finishes a large chart (side-a120, chart 5) beside a little roughing: both show.
+    EXPECT_GT(finishing, 8);
     EXPECT_GT(orange, 500);
 
 }
