@@ -5,6 +5,7 @@
 #include "fresa/core/check.hpp"
 #include "fresa/core/error.hpp"
 
+#include "mesh_expectations.hpp"
 #include "test_shapes.hpp"
 
 #include <gtest/gtest.h>
@@ -28,17 +29,7 @@ double volumeOf(const core::Mesh& m)
     return r.volume.value_or(-1);
 }
 
-void expectClosed(const core::Mesh& m, const std::string& what)
-{
-    core::CheckParams cp;
-    cp.selfIntersections = false;
-    const auto r = core::checkMesh(m, cp);
-    EXPECT_TRUE(r.closed()) << what << ": " << r.boundaryEdgeCount << " boundary edges";
-    EXPECT_TRUE(r.manifold()) << what;
-    EXPECT_TRUE(r.oriented()) << what;
-    ASSERT_TRUE(r.volume.has_value()) << what;
-    EXPECT_GT(*r.volume, 0.0) << what << ": not outward";
-}
+void expectClosed(const core::Mesh& m, const std::string& what) { test::expectClosedOutward(m, what); }
 
 /// A prism along X (the rotation axis) over a convex polygon `section` (y, z, counter-
 /// clockwise), x in [-hx, hx]: one side chart per side face, a bottom (-X) and a top (+X).

@@ -10,6 +10,7 @@
 
 #include "fresa/core/check.hpp"
 
+#include "mesh_expectations.hpp"
 #include "test_shapes.hpp"
 
 #include <gtest/gtest.h>
@@ -22,16 +23,7 @@ namespace {
 
 using core::Vec3;
 
-void expectClosed(const core::Mesh& m, const std::string& what)
-{
-    core::CheckParams cp;
-    cp.selfIntersections = false;
-    const auto r = core::checkMesh(m, cp);
-    EXPECT_TRUE(r.closed()) << what << ": " << r.boundaryEdgeCount << " boundary edges";
-    EXPECT_TRUE(r.manifold()) << what;
-    ASSERT_TRUE(r.volume.has_value()) << what;
-    EXPECT_GT(*r.volume, 0.0) << what;
-}
+void expectClosed(const core::Mesh& m, const std::string& what) { test::expectClosedOutward(m, what); }
 
 /// Two 20 x 20 mm blocks on the rotation axis (+X), x in [-20, -6] and [6, 20]: in the
 /// 12 mm gap between them every column of every side setup misses the model, and the axis
