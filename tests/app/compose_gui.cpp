@@ -72,6 +72,23 @@ struct Events {
     }
 };
 
+/// The Compose workspace as the main window lays it out: the view, the panel beside it.
+struct ComposeWindow {
+    QWidget window;
+    ModelView* view = new ModelView(&window);
+    ComposePanel* panel = new ComposePanel(view, &window);
+    ComposeWindow()
+    {
+        auto* layout = new QHBoxLayout(&window);
+        layout->addWidget(view, 2);
+        layout->addWidget(panel, 1);
+        window.resize(1400, 900);
+        view->setScene(ModelView::Scene::Compose);
+        view->setDirection(ModelView::Direction::Iso);
+        if (onDisplay()) window.show();
+    }
+};
+
 /// The window's pixels with the 3D view's own rendering painted in (QWidget::grab does not
 /// read a GL widget back).
 QImage grabWindow(QWidget& window, ModelView& view)
@@ -115,16 +132,10 @@ TEST(ComposeWorkspace, LoadsPreviewsQueuesRunsPosesSavesAndSends)
 {
     if (!fs::exists(kModels / "X" / "Testwuson.X")) GTEST_SKIP() << "no assimp test models in " << kModels;
     test::windowTestApp();
-    QWidget window;
-    auto* layout = new QHBoxLayout(&window);
-    auto* view = new ModelView(&window);
-    auto* panel = new ComposePanel(view, &window);
-    layout->addWidget(view, 2);
-    layout->addWidget(panel, 1);
-    window.resize(1400, 900);
-    view->setScene(ModelView::Scene::Compose);
-    view->setDirection(ModelView::Direction::Iso);
-    if (onDisplay()) window.show();
+    ComposeWindow w;
+    QWidget& window = w.window;
+    ModelView* view = w.view;
+    ComposePanel* panel = w.panel;
     Events events(*panel);
 
     // A small glTF: two joints, the root and a leaf, so no operation is possible on it.
@@ -369,16 +380,10 @@ TEST(ComposeWorkspace, ReplacesAPartPlacedWithTheGizmo)
 {
     if (!fs::exists(kModels / "X" / "Testwuson.X")) GTEST_SKIP() << "no assimp test models in " << kModels;
     test::windowTestApp();
-    QWidget window;
-    auto* layout = new QHBoxLayout(&window);
-    auto* view = new ModelView(&window);
-    auto* panel = new ComposePanel(view, &window);
-    layout->addWidget(view, 2);
-    layout->addWidget(panel, 1);
-    window.resize(1400, 900);
-    view->setScene(ModelView::Scene::Compose);
-    view->setDirection(ModelView::Direction::Iso);
-    if (onDisplay()) window.show();
+    ComposeWindow w;
+    QWidget& window = w.window;
+    ModelView* view = w.view;
+    ComposePanel* panel = w.panel;
     Events events(*panel);
 
     const QString wusonPath = QString::fromStdString((kModels / "X/Testwuson.X").string());
