@@ -627,6 +627,32 @@ struct Footprint {
     std::array<std::array<double, 2>, 4> v{};
     int n = 0;
     double r = 0;
+    /// Per edge (from finish()): its start vertex, x extent and offset normal (times r).
+    struct Edge {
+        int a = 0;
+        bool skip = true;
+        double ex = 0, nx = 0, ny = 0;
+    };
+    std::array<Edge, 4> edge{};
+    int edges = 0;
+
+    /// Precomputes the edges (once per primitive and grid instead of once per row).
+    void finish()
+    {
+        edges = n == 2 ? 1 : n;
+        for (int i = 0; i < edges; ++i) {
+            const auto& A = v[i];
+            const auto& B = v[(i + 1) % n];
+            const double ex = B[0] - A[0], ey = B[1] - A[1], len = std::hypot(ex, ey);
+            Edge& ed = edge[i];
+            ed.a = i;
+            ed.ex = ex;
+            ed.skip = len < 1e-12;
+            if (ed.skip) continue;
+            ed.nx = -ey / len * r;
+            ed.ny = ex / len * r;
+        }
+    }
 
     /// Range [lo, hi] of the first plane coordinate on the row where the second one is y;
     /// empty (lo > hi) when the row misses it. Exact for the grown polygon: its boundary
@@ -643,13 +669,12 @@ struct Footprint {
                 hi = std::max(hi, v[i][0] + w);
             }
         }
-        const int edges = n == 2 ? 1 : n;
         for (int i = 0; i < edges; ++i) {
-            const auto& A = v[i];
-            const auto& B = v[(i + 1) % n];
-            const double ex = B[0] - A[0], ey = B[1] - A[1], len = std::hypot(ex, ey);
-            if (len < 1e-12) continue;
-            const double nx = -ey / len * r, ny = ex / len * r;
+            const Edge& ed = edge[i];
+            if (ed.skip) continue;
+            const auto& A = v[ed.a];
+            const auto& B = v[(ed.a + 1) % n];
+            const double ex = ed.ex, nx = ed.nx, ny = ed.ny;
             for (double sgn : {1.0, -1.0}) {
                 const double ay = A[1] + sgn * ny, by = B[1] + sgn * ny;
                 if ((ay - y) * (by - y) > 0 || ay == by) continue;
@@ -680,6 +705,7 @@ Footprint footprintOf(const Primitive& p, int a1, int a2)
         put(top);
         fp.r = c.r;
     }
+    fp.finish();
     return fp;
 }
 
@@ -767,7 +793,7 @@ struct CylinderBound {
     Vec3 base = Vec3::Zero(), axis = Vec3::UnitZ(), F = Vec3::Zero();
     int d = 0;
     bool axial = false, radial = false;
-    double ua = 0, aLo = 0, aHi = 0, ff = 0, rLo = 0, rHi = 0, margin = 0;
+    double ua = 0, aLo = 0, aHi = 0, ff = 0, rLo = 0, rHi = 0, margin = 0, invUa = 0, invFf = 0;
 
     CylinderBound() = default;
     CylinderBound(const SweptCylinder& c, int grid) : base(c.base), axis(c.axis), d(grid)
@@ -780,12 +806,12 @@ struct CylinderBound {
         ff = F.squaredNorm();
         const double scale = c.r + c.height + c.motion.norm() + 1.0;
         axial = std::abs(ua) > 1e-6;
-        if (axial) {
-            aLo = std::min(0.0, da);
-            aHi = c.height + std::max(0.0, da);
-        }
+        aLo = std::min(0.0, da);
+        aHi = c.height + std::max(0.0, da);
+        if (axial) invUa = 1.0 / ua;
         radial = ff > 1e-6;
         if (radial) {
+            invFf = 1.0 / ff;
             const double gf = (c.motion - da * c.axis).dot(F), rf = c.r * std::sqrt(ff);
             rLo = std::min(0.0, gf) - rf;
             rHi = std::max(0.0, gf) + rf;
@@ -793,24 +819,33 @@ struct CylinderBound {
         margin = 1e-6 * scale;
     }
 
-    /// [lo, hi] containing the exact interval along the ray through o (infinite when unbounded).
-    std::pair<double, double> range(const Vec3& o) const
+    /// [lo, hi] containing the exact interval along the ray through o for t in [tLo, tHi]
+    /// (infinite when unbounded; lo > hi when the ray misses). The products by the
+    /// reciprocals differ from the quotients by a few ulps, far inside the margin.
+    std::pair<double, double> range(const Vec3& o, double tLo, double tHi) const
     {
         double lo = -std::numeric_limits<double>::infinity(), hi = -lo;
         const Vec3 e = o - base;
+        const double ea = e.dot(axis);
         if (axial) {
-            const double ea = e.dot(axis);
-            double t0 = (aLo - ea) / ua, t1 = (aHi - ea) / ua;
+            double t0 = (aLo - ea) * invUa, t1 = (aHi - ea) * invUa;
             if (t0 > t1) std::swap(t0, t1);
-            const double m = margin * (1.0 + std::abs(ea)) / std::abs(ua);
+            const double m = margin * (1.0 + std::abs(ea)) * std::abs(invUa);
             lo = t0 - m;
             hi = t1 + m;
+        } else {
+            // Ray (almost) across the axis: its axial coordinate ea + t u_d barely varies
+            // over [tLo, tHi]; rays whose whole range misses the axial slab miss the sweep
+            // (the rays beside a slice's ends, which the footprint's round caps include).
+            const double u0 = ua * tLo, u1 = ua * tHi;
+            const double m = margin * (1.0 + std::abs(ea) + std::abs(u0) + std::abs(u1));
+            if (ea + std::max(u0, u1) < aLo - m || ea + std::min(u0, u1) > aHi + m) return {1.0, 0.0};
         }
         if (radial) {
             const double ef = e.dot(F);
-            const double m = margin * (1.0 + std::abs(ef)) / ff;
-            lo = std::max(lo, (rLo - ef) / ff - m);
-            hi = std::min(hi, (rHi - ef) / ff + m);
+            const double m = margin * (1.0 + std::abs(ef)) * invFf;
+            lo = std::max(lo, (rLo - ef) * invFf - m);
+            hi = std::min(hi, (rHi - ef) * invFf + m);
         }
         return {lo, hi};
     }
@@ -887,15 +922,15 @@ struct DexelAccess {
     /// `mutableStock`: the same stock when f may remove material (cut): bricks are then
     /// refreshed when dirty and marked dirty where f returned > 0. Null: read-only (bits
     /// possibly stale, still a superset).
-    /// `rowClass` (0 or 1; -1 all rows): only the rows of the brick rows b2 with
-    /// b2 % 2 == rowClass, so that two calls on the two classes share no brick and may run
-    /// concurrently (each then serial). `rowSums` (with onlyGrid and stride 1): each row's
+    /// `rowClass` (0 .. classes - 1; -1 all rows): only the rows of the brick rows b2 with
+    /// b2 % classes == rowClass (and, with a stride, rows that are multiples of it), so that
+    /// calls on different classes share no brick and may run concurrently (each serial). `rowSums` (with onlyGrid and stride 1): each row's
     /// sum is stored at rowSums[i2 - boxRows().first] (the caller adds them in row order,
     /// which is how the sum is formed here).
     template <class F>
     static double forRaysInBox(const DexelStock& s, const core::BoundingBox& box, F&& f, bool parallel = true,
                                int stride = 1, const Primitive* prim = nullptr, DexelStock* mutableStock = nullptr,
-                               int onlyGrid = -1, int rowClass = -1, double* rowSums = nullptr)
+                               int onlyGrid = -1, int rowClass = -1, double* rowSums = nullptr, int classes = 2)
     {
         double total = 0.0;
         for (int d = 0; d < 3; ++d) {
@@ -968,8 +1003,12 @@ struct DexelAccess {
                 thread_local std::vector<std::size_t> cutStore;
                 auto& cutBricks = cutStore;
                 cutBricks.clear();
-                for (int b2 = i2lo / kBrick + ((i2lo / kBrick) % 2 != rowClass ? 1 : 0); b2 <= i2hi / kBrick; b2 += 2) {
-                    for (int i2 = std::max(i2lo, b2 * kBrick); i2 <= std::min(i2hi, b2 * kBrick + kBrick - 1); ++i2) {
+                const int b2first = i2lo / kBrick;
+                for (int b2 = b2first + ((rowClass - b2first % classes) % classes + classes) % classes;
+                     b2 <= i2hi / kBrick; b2 += classes) {
+                    int r0 = std::max(i2lo, b2 * kBrick);
+                    if (stride > 1) r0 = (r0 + stride - 1) / stride * stride;
+                    for (int i2 = r0; i2 <= std::min(i2hi, b2 * kBrick + kBrick - 1); i2 += stride) {
                         const double v = row(i2, cutBricks);
                         if (rowSums) rowSums[i2 - i2lo] = v;
                         total += v;
@@ -1040,11 +1079,12 @@ struct DexelAccess {
 
     static core::BoundingBox boxOf(const Primitive& p) { return p.capsule ? capsuleBox(p.cap) : sweptCylinderBox(p.cyl); }
 
-    /// Cuts primitive p from grid `grid` only, rows of brick-row class `rowClass` (-1 all),
-    /// row sums to `rowSums` (see forRaysInBox). The three grids share no data, and the two
-    /// row classes of a grid share no brick, so a move's primitives run on the six
-    /// (grid, class) parts concurrently, each part in the primitives' order.
-    static double cutPrimitive(DexelStock& s, const Primitive& p, int grid, int rowClass = -1, double* rowSums = nullptr)
+    /// Cuts primitive p from grid `grid` only, rows of brick-row class `rowClass` of
+    /// `classes` (-1 all), row sums to `rowSums` (see forRaysInBox). The three grids share
+    /// no data, and the row classes of a grid share no brick, so simulate() runs the
+    /// (grid, class) parts concurrently, each part over the batch in the primitives' order.
+    static double cutPrimitive(DexelStock& s, const Primitive& p, int grid, int rowClass = -1, double* rowSums = nullptr,
+                               int classes = 2)
     {
         const core::BoundingBox box = boxOf(p);
         const double minPiece = kSliverFraction * s.h_;
@@ -1058,13 +1098,13 @@ struct DexelAccess {
             // Nor those whose material misses a cheap superset of the exact interval
             // (subtract() would leave them untouched: the result is the same).
             if (!p.capsule) {
-                const auto [lo, hi] = bound.range(o);
+                const auto [lo, hi] = bound.range(o, tLo, tHi);
                 if (!(lo <= hi) || !meets(list, std::max(lo, tLo), std::min(hi, tHi))) return 0.0;
             }
             const Span sp = interval(d, o, p, tLo, tHi);
             if (sp.empty()) return 0.0;
             return subtract(list, sp.lo, sp.hi, minPiece);
-        }, /*parallel=*/rowClass < 0, /*stride=*/1, &p, &s, grid, rowClass, rowSums);
+        }, /*parallel=*/rowClass < 0, /*stride=*/1, &p, &s, grid, rowClass, rowSums, classes);
     }
 
     /// Highest work-frame Z of the grid box in a fixed frame, mm.
@@ -1079,8 +1119,30 @@ struct DexelAccess {
         return top;
     }
 
-    static double cutImpl(DexelStock& s, const SimCutter& cutter, const gcode::Vec4& from, const gcode::Vec4& to,
-                          double chordTolerance, const StepFrame& frame);
+    /// A contact check, prepared (collisionImpl): its shank primitives [primBegin, primEnd)
+    /// in a batch's list and its ray stride; inactive when an early-out says it meets nothing.
+    struct PreparedContact {
+        std::size_t primBegin = 0, primEnd = 0;
+        int stride = 1;
+        bool active = false;
+    };
+
+    /// Validates a cut and appends its flute primitives (those that may reach the
+    /// material) to `prims`; nothing when an early-out shows it cuts nothing.
+    static void prepareCut(const DexelStock& s, const SimCutter& cutter, const gcode::Vec4& from,
+                           const gcode::Vec4& to, double chordTolerance, const StepFrame& frame,
+                           std::vector<Primitive>& prims);
+    /// Validates a contact check and appends its shank primitives to `prims`.
+    static PreparedContact prepareContact(const DexelStock& s, const SimCutter& cutter, double shankLength,
+                                          const gcode::Vec4& from, const gcode::Vec4& to, const StepFrame& frame,
+                                          double sampleSpacing, std::vector<Primitive>& prims);
+    /// The rays of grid d, brick-row class rowClass of `classes`, that the contact's
+    /// primitives meet: appends (ray, length of the union of the sweep's intervals inside
+    /// the material) to `out`, in ray order. `hits` is scratch.
+    static void contactPart(const DexelStock& s, const Primitive* prims, std::size_t count, int stride, int d,
+                            int rowClass, int classes, std::vector<std::pair<std::size_t, Span>>& hits,
+                            std::vector<std::pair<std::size_t, double>>& out);
+    static std::vector<DexelStock::SimOutcome> simulateImpl(DexelStock& s, const std::vector<DexelStock::SimMove>& moves);
     static double collisionImpl(const DexelStock& s, const SimCutter& cutter, double shankLength,
                                 const gcode::Vec4& from, const gcode::Vec4& to, const StepFrame& frame,
                                 double sampleSpacing);
@@ -1280,156 +1342,6 @@ double axisDistanceBound(double y0, double y1, double z0, double z1, double r)
 
 } // namespace
 
-double DexelAccess::cutImpl(DexelStock& s, const SimCutter& cutter, const gcode::Vec4& from, const gcode::Vec4& to,
-                            double chordTolerance, const StepFrame& frame)
-{
-    validateSimCutter(cutter);
-    if (!(chordTolerance > 0) || !std::isfinite(chordTolerance))
-        throw core::UsageError("simulation: chord tolerance must be > 0 mm");
-    if (!finite(from) || !finite(to)) throw core::UsageError("simulation: move end is not finite");
-    const double R = cutter.diameter / 2;
-    // A-axis moves whose flutes stay outside the material's radius touch nothing (rapids
-    // and links above the stock): the common case, answered without visiting a ray.
-    if (!frame.toStock &&
-        axisDistanceBound(from.y, to.y, std::min(from.z, to.z), std::max(from.z, to.z) + cutter.fluteLength, R) >=
-            s.materialRadius_)
-        return 0.0;
-    if (frame.toStock && std::min(from.z, to.z) >= workTop(s, frame)) return 0.0;
-    const double reach = cutter.fluteLength + R;
-    // The flat disc at the tip: the whole end of a flat cutter, the bottom inside a bull's corner.
-    const double lever = cutter.shape == CutterShape::Flat   ? R
-                         : cutter.shape == CutterShape::Bull ? std::max(0.0, R - cutter.cornerRadius)
-                                                             : 0.0;
-    const auto steps =
-        splitMove(from, to, reach, chordTolerance, std::max(2 * cutter.diameter, 8 * s.h_), frame, lever);
-    const double scallop = std::min(chordTolerance, s.h_ / 4);
-    thread_local std::vector<Primitive> prims;
-    prims.clear();
-    for (const Step& st : steps) flutePrimitives(cutter, st, chordTolerance, scallop, prims);
-    prims.erase(std::remove_if(prims.begin(), prims.end(), [&](const Primitive& p) { return beyondMaterialRadius(s, p); }),
-                prims.end());
-    if (prims.empty()) return 0.0;
-    // Six parts (grid, brick-row class) in parallel (one after the other for small moves),
-    // each in primitive order. Each row's
-    // sum is kept, and per grid and primitive the rows are added in row order, the
-    // primitives in their order and the grids in grid order: the result does not depend
-    // on the thread count (nor on the split: it is the sum a serial sweep forms).
-    const std::vector<Primitive>& list = prims;
-    // (Plain references: a thread_local named inside the tasks would be the worker's own.)
-    thread_local std::vector<std::array<std::pair<int, int>, 3>> rowsStore;
-    thread_local std::vector<std::array<std::size_t, 3>> offsetsStore;
-    thread_local std::vector<double> rowSumsStore;
-    auto& rows = rowsStore;
-    auto& offsets = offsetsStore;
-    auto& rowSums = rowSumsStore;
-    rows.resize(list.size());
-    offsets.resize(list.size());
-    std::size_t total = 0;
-    double work = 0.0;  // rays in the primitives' boxes: small moves are not worth the tasks
-    for (std::size_t k = 0; k < list.size(); ++k) {
-        const core::BoundingBox box = boxOf(list[k]);
-        for (int d = 0; d < 3; ++d) {
-            rows[k][d] = boxRows(s, box, d);
-            const auto cols = range(s, p1(d), box.min[p1(d)], box.max[p1(d)]);
-            work += std::max(0.0, static_cast<double>(cols.second - cols.first + 1)) *
-                    std::max(0, rows[k][d].second - rows[k][d].first + 1);
-            offsets[k][d] = total;
-            total += static_cast<std::size_t>(std::max(0, rows[k][d].second - rows[k][d].first + 1));
-        }
-    }
-    rowSums.assign(total, 0.0);
-    auto part = [&](int d, int rowClass) {
-        for (std::size_t k = 0; k < list.size(); ++k)
-            if (rows[k][d].first <= rows[k][d].second)
-                cutPrimitive(s, list[k], d, rowClass, rowSums.data() + offsets[k][d]);
-    };
-    if (work < 6000.0) {
-        for (int i = 0; i < 6; ++i) part(i / 2, i % 2);
-    } else {
-        // Large moves (roughing): the grids concurrently, each primitive's rows in
-        // parallel by brick rows inside (forRaysInBox), row sums kept as above.
-        auto grid = [&](int d) {
-            for (std::size_t k = 0; k < list.size(); ++k)
-                if (rows[k][d].first <= rows[k][d].second)
-                    cutPrimitive(s, list[k], d, -1, rowSums.data() + offsets[k][d]);
-        };
-        tbb::parallel_invoke([&] { grid(0); }, [&] { grid(1); }, [&] { grid(2); });
-    }
-    std::array<double, 3> removed{0.0, 0.0, 0.0};
-    for (int d = 0; d < 3; ++d)
-        for (std::size_t k = 0; k < list.size(); ++k) {
-            double sum = 0.0;
-            for (int i2 = rows[k][d].first; i2 <= rows[k][d].second; ++i2) sum += rowSums[offsets[k][d] + (i2 - rows[k][d].first)];
-            removed[d] += sum;
-        }
-    return (removed[0] + removed[1] + removed[2]) * s.h_ * s.h_ / 3.0;
-}
-
-double DexelAccess::collisionImpl(const DexelStock& s, const SimCutter& cutter, double shankLength,
-                                  const gcode::Vec4& from, const gcode::Vec4& to, const StepFrame& frame,
-                                  double sampleSpacing)
-{
-    if (!std::isfinite(sampleSpacing) || sampleSpacing < 0)
-        throw core::UsageError("simulation: collision sample spacing must be >= 0 mm");
-    const int stride = std::max(1, static_cast<int>(std::floor(sampleSpacing / s.h_ + 1e-9)));
-    validateSimCutter(cutter);
-    if (!std::isfinite(cutter.shankDiameter) || cutter.shankDiameter <= 0)
-        throw core::UsageError("simulation cutter: shank diameter must be > 0 mm");
-    if (!std::isfinite(shankLength) || shankLength <= 0)
-        throw core::UsageError("simulation: shank length must be > 0 mm");
-    if (!finite(from) || !finite(to)) throw core::UsageError("simulation: move end is not finite");
-    const double Rs = cutter.shankDiameter / 2;
-    const double base = cutter.fluteLength;
-    if (!frame.toStock && axisDistanceBound(from.y, to.y, std::min(from.z, to.z) + base,
-                                            std::max(from.z, to.z) + base + shankLength, Rs) >= s.materialRadius_)
-        return 0.0;
-    if (frame.toStock && std::min(from.z, to.z) + base >= workTop(s, frame)) return 0.0;
-    const double h = s.h_;
-    const auto steps = splitMove(from, to, base + shankLength + Rs, h, std::max(2 * cutter.shankDiameter, 8 * h), frame);
-    // Union of the steps' ray intervals, per grid, then measured against the material.
-    std::array<std::vector<std::pair<std::size_t, Span>>, 3> hits;
-    std::vector<Primitive> prims;
-    for (const Step& st : steps) {
-        prims.clear();
-        sweptCylinders(st, base, base + shankLength, Rs, h / 2, prims);
-        for (const Primitive& p : prims) {
-            if (beyondMaterialRadius(s, p)) continue;
-            const core::BoundingBox box = sweptCylinderBox(p.cyl);
-            forRaysInBox(
-                s, box,
-                [&](int d, std::size_t ray, const Vec3& o, double tLo, double tHi) {
-                    const IntervalList& list = s.rays_[d][ray];
-                    if (!meets(list, tLo, tHi)) return 0.0;
-                    const Span sp = interval(d, o, p, tLo, tHi);
-                    if (!sp.empty()) hits[d].emplace_back(ray, sp);
-                    return 0.0;
-                },
-                /*parallel=*/false, stride, &p);
-        }
-    }
-    double length = 0.0;
-    for (int d = 0; d < 3; ++d) {
-        auto& v = hits[d];
-        std::sort(v.begin(), v.end(), [](const auto& x, const auto& y) {
-            return x.first != y.first ? x.first < y.first : x.second.lo < y.second.lo;
-        });
-        for (std::size_t b = 0; b < v.size();) {
-            std::size_t e = b;
-            Span cur = v[b].second;
-            for (e = b + 1; e < v.size() && v[e].first == v[b].first; ++e) {
-                if (v[e].second.lo <= cur.hi) cur.hi = std::max(cur.hi, v[e].second.hi);
-                else {
-                    length += overlapLength(s.rays_[d][v[b].first], cur.lo, cur.hi);
-                    cur = v[e].second;
-                }
-            }
-            length += overlapLength(s.rays_[d][v[b].first], cur.lo, cur.hi);
-            b = e;
-        }
-    }
-    return length * h * h * stride * stride / 3.0;
-}
-
 namespace {
 
 StepFrame fixedFrame(const Eigen::Matrix3d& stockToWorkRotation, const Vec3& offset, Eigen::Matrix3d& storage)
@@ -1445,20 +1357,310 @@ StepFrame fixedFrame(const Eigen::Matrix3d& stockToWorkRotation, const Vec3& off
 }
 
 gcode::Vec4 noA(const Vec3& p) { return {p.x(), p.y(), p.z(), 0.0}; }
+gcode::Vec4 noA(const gcode::Vec4& p) { return {p.x, p.y, p.z, 0.0}; }
+
+/// Bands of brick rows per grid in simulate(): part (d, c) owns the brick rows b2 with
+/// b2 % kClasses == c of grid d. Parts share no ray and no brick, so 3 x kClasses streams
+/// run over a batch concurrently; 12 parts keep 2 cores balanced (the grids differ in size
+/// and in how much of each move they see).
+constexpr int kClasses = 4;
+
+/// Whether the rows [r.first, r.second] include a brick row of class c.
+bool rowsMeetClass(const std::pair<int, int>& r, int c)
+{
+    if (r.first > r.second) return false;
+    const int b0 = r.first / kBrick, b1 = r.second / kBrick;
+    const int b = b0 + ((c - b0 % kClasses) % kClasses + kClasses) % kClasses;
+    return b <= b1;
+}
 
 } // namespace
 
+void DexelAccess::prepareCut(const DexelStock& s, const SimCutter& cutter, const gcode::Vec4& from,
+                             const gcode::Vec4& to, double chordTolerance, const StepFrame& frame,
+                             std::vector<Primitive>& prims)
+{
+    validateSimCutter(cutter);
+    if (!(chordTolerance > 0) || !std::isfinite(chordTolerance))
+        throw core::UsageError("simulation: chord tolerance must be > 0 mm");
+    if (!finite(from) || !finite(to)) throw core::UsageError("simulation: move end is not finite");
+    const double R = cutter.diameter / 2;
+    // A-axis moves whose flutes stay outside the material's radius touch nothing (rapids
+    // and links above the stock): the common case, answered without visiting a ray.
+    if (!frame.toStock &&
+        axisDistanceBound(from.y, to.y, std::min(from.z, to.z), std::max(from.z, to.z) + cutter.fluteLength, R) >=
+            s.materialRadius_)
+        return;
+    if (frame.toStock && std::min(from.z, to.z) >= workTop(s, frame)) return;
+    const double reach = cutter.fluteLength + R;
+    // The flat disc at the tip: the whole end of a flat cutter, the bottom inside a bull's corner.
+    const double lever = cutter.shape == CutterShape::Flat   ? R
+                         : cutter.shape == CutterShape::Bull ? std::max(0.0, R - cutter.cornerRadius)
+                                                             : 0.0;
+    const auto steps =
+        splitMove(from, to, reach, chordTolerance, std::max(2 * cutter.diameter, 8 * s.h_), frame, lever);
+    const double scallop = std::min(chordTolerance, s.h_ / 4);
+    const std::size_t first = prims.size();
+    for (const Step& st : steps) flutePrimitives(cutter, st, chordTolerance, scallop, prims);
+    prims.erase(std::remove_if(prims.begin() + static_cast<std::ptrdiff_t>(first), prims.end(),
+                               [&](const Primitive& p) { return beyondMaterialRadius(s, p); }),
+                prims.end());
+}
+
+DexelAccess::PreparedContact DexelAccess::prepareContact(const DexelStock& s, const SimCutter& cutter,
+                                                         double shankLength, const gcode::Vec4& from,
+                                                         const gcode::Vec4& to, const StepFrame& frame,
+                                                         double sampleSpacing, std::vector<Primitive>& prims)
+{
+    PreparedContact pc;
+    if (!std::isfinite(sampleSpacing) || sampleSpacing < 0)
+        throw core::UsageError("simulation: collision sample spacing must be >= 0 mm");
+    pc.stride = std::max(1, static_cast<int>(std::floor(sampleSpacing / s.h_ + 1e-9)));
+    validateSimCutter(cutter);
+    if (!std::isfinite(cutter.shankDiameter) || cutter.shankDiameter <= 0)
+        throw core::UsageError("simulation cutter: shank diameter must be > 0 mm");
+    if (!std::isfinite(shankLength) || shankLength <= 0)
+        throw core::UsageError("simulation: shank length must be > 0 mm");
+    if (!finite(from) || !finite(to)) throw core::UsageError("simulation: move end is not finite");
+    const double Rs = cutter.shankDiameter / 2;
+    const double base = cutter.fluteLength;
+    if (!frame.toStock && axisDistanceBound(from.y, to.y, std::min(from.z, to.z) + base,
+                                            std::max(from.z, to.z) + base + shankLength, Rs) >= s.materialRadius_)
+        return pc;
+    if (frame.toStock && std::min(from.z, to.z) + base >= workTop(s, frame)) return pc;
+    const double h = s.h_;
+    const auto steps = splitMove(from, to, base + shankLength + Rs, h, std::max(2 * cutter.shankDiameter, 8 * h), frame);
+    pc.active = true;
+    pc.primBegin = prims.size();
+    for (const Step& st : steps) {
+        const std::size_t first = prims.size();
+        sweptCylinders(st, base, base + shankLength, Rs, h / 2, prims);
+        prims.erase(std::remove_if(prims.begin() + static_cast<std::ptrdiff_t>(first), prims.end(),
+                                   [&](const Primitive& p) { return beyondMaterialRadius(s, p); }),
+                    prims.end());
+    }
+    pc.primEnd = prims.size();
+    return pc;
+}
+
+void DexelAccess::contactPart(const DexelStock& s, const Primitive* prims, std::size_t count, int stride, int d,
+                              int rowClass, int classes, std::vector<std::pair<std::size_t, Span>>& hits,
+                              std::vector<std::pair<std::size_t, double>>& out)
+{
+    // Union of the steps' ray intervals, then measured against the material.
+    hits.clear();
+    for (std::size_t k = 0; k < count; ++k) {
+        const Primitive& p = prims[k];
+        const CylinderBound bound(p.cyl, d);
+        forRaysInBox(
+            s, sweptCylinderBox(p.cyl),
+            [&](int dd, std::size_t ray, const Vec3& o, double tLo, double tHi) {
+                const IntervalList& list = s.rays_[dd][ray];
+                if (!meets(list, tLo, tHi)) return 0.0;
+                // A span whose cheap superset misses the material adds nothing to the
+                // union's overlap with it (the overlap's terms stay the same): skip it.
+                const auto [lo, hi] = bound.range(o, tLo, tHi);
+                if (!(lo <= hi) || !meets(list, std::max(lo, tLo), std::min(hi, tHi))) return 0.0;
+                const Span sp = interval(dd, o, p, tLo, tHi);
+                if (!sp.empty()) hits.emplace_back(ray, sp);
+                return 0.0;
+            },
+            /*parallel=*/false, stride, &p, nullptr, d, rowClass, nullptr, classes);
+    }
+    // The order of equal (ray, lo) pairs does not matter: the merged spans are the same.
+    std::sort(hits.begin(), hits.end(), [](const auto& x, const auto& y) {
+        return x.first != y.first ? x.first < y.first : x.second.lo < y.second.lo;
+    });
+    for (std::size_t b = 0; b < hits.size();) {
+        std::size_t e = b;
+        Span cur = hits[b].second;
+        for (e = b + 1; e < hits.size() && hits[e].first == hits[b].first; ++e) {
+            if (hits[e].second.lo <= cur.hi) cur.hi = std::max(cur.hi, hits[e].second.hi);
+            else {
+                out.emplace_back(hits[b].first, overlapLength(s.rays_[d][hits[b].first], cur.lo, cur.hi));
+                cur = hits[e].second;
+            }
+        }
+        out.emplace_back(hits[b].first, overlapLength(s.rays_[d][hits[b].first], cur.lo, cur.hi));
+        b = e;
+    }
+}
+
+double DexelAccess::collisionImpl(const DexelStock& s, const SimCutter& cutter, double shankLength,
+                                  const gcode::Vec4& from, const gcode::Vec4& to, const StepFrame& frame,
+                                  double sampleSpacing)
+{
+    std::vector<Primitive> prims;
+    const PreparedContact pc = prepareContact(s, cutter, shankLength, from, to, frame, sampleSpacing, prims);
+    if (!pc.active) return 0.0;
+    std::vector<std::pair<std::size_t, Span>> hits;
+    std::vector<std::pair<std::size_t, double>> out;
+    double length = 0.0;
+    for (int d = 0; d < 3; ++d) {
+        out.clear();
+        contactPart(s, prims.data() + pc.primBegin, pc.primEnd - pc.primBegin, pc.stride, d, 0, 1, hits, out);
+        for (const auto& rv : out) length += rv.second;
+    }
+    const int stride = pc.stride;
+    return length * s.h_ * s.h_ * stride * stride / 3.0;
+}
+
+std::vector<DexelStock::SimOutcome> DexelAccess::simulateImpl(DexelStock& s, const std::vector<DexelStock::SimMove>& moves)
+{
+    const std::size_t n = moves.size();
+    std::vector<DexelStock::SimOutcome> result(n);
+    if (n == 0) return result;
+    // 1. Every move's primitives (serial and cheap; throws before anything is cut).
+    std::vector<Primitive> prims;
+    std::vector<std::pair<std::size_t, std::size_t>> cuts(n);
+    std::vector<std::array<PreparedContact, 2>> contacts(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        const DexelStock::SimMove& m = moves[i];
+        if (!m.cutter) throw core::UsageError("simulation: a move without a cutter");
+        if (m.contactCount < 0 || m.contactCount > 2) throw core::UsageError("simulation: a move has 0 to 2 contact checks");
+        Eigen::Matrix3d toStock;
+        StepFrame frame;
+        if (m.fixedFrame) frame = fixedFrame(m.stockToWorkRotation, m.offset, toStock);
+        const gcode::Vec4 from = m.fixedFrame ? noA(m.from) : m.from, to = m.fixedFrame ? noA(m.to) : m.to;
+        cuts[i].first = prims.size();
+        prepareCut(s, *m.cutter, from, to, m.chordTolerance, frame, prims);
+        cuts[i].second = prims.size();
+        for (int j = 0; j < m.contactCount; ++j) {
+            const auto& c = m.contacts[static_cast<std::size_t>(j)];
+            contacts[i][static_cast<std::size_t>(j)] =
+                prepareContact(s, c.part, c.length, from, to, frame, c.sampleSpacing, prims);
+        }
+    }
+    // 2. Rows of each cut primitive per grid, and where its row sums go.
+    std::vector<std::array<std::pair<int, int>, 3>> rows(prims.size());
+    std::vector<std::array<std::size_t, 3>> offsets(prims.size());
+    std::size_t total = 0;
+    double work = 0.0;  // rays in the cut primitives' boxes: small batches are not worth the tasks
+    for (std::size_t i = 0; i < n; ++i) {
+        for (std::size_t k = cuts[i].first; k < cuts[i].second; ++k) {
+            const core::BoundingBox box = boxOf(prims[k]);
+            for (int d = 0; d < 3; ++d) {
+                rows[k][d] = boxRows(s, box, d);
+                const auto cols = range(s, p1(d), box.min[p1(d)], box.max[p1(d)]);
+                const int nr = std::max(0, rows[k][d].second - rows[k][d].first + 1);
+                work += std::max(0.0, static_cast<double>(cols.second - cols.first + 1)) * nr;
+                offsets[k][d] = total;
+                total += static_cast<std::size_t>(nr);
+            }
+        }
+        for (int j = 0; j < moves[i].contactCount; ++j)
+            if (contacts[i][static_cast<std::size_t>(j)].active) work += 2000.0;
+    }
+    std::vector<double> rowSums(total, 0.0);
+    // 3. The parts, each over the whole batch in move order: the cut, then the contacts
+    // (which thus see the material right after their move's cut on every ray).
+    constexpr int parts = 3 * kClasses;
+    std::array<std::vector<std::pair<std::size_t, double>>, parts> contactOut;
+    std::array<std::vector<std::pair<std::size_t, std::size_t>>, parts> contactRange;
+    auto runPart = [&](int part) {
+        const int d = part / kClasses, c = part % kClasses;
+        std::vector<std::pair<std::size_t, Span>> hits;
+        auto& out = contactOut[static_cast<std::size_t>(part)];
+        auto& rng = contactRange[static_cast<std::size_t>(part)];
+        out.clear();
+        rng.assign(2 * n, {0, 0});
+        for (std::size_t i = 0; i < n; ++i) {
+            for (std::size_t k = cuts[i].first; k < cuts[i].second; ++k)
+                if (rowsMeetClass(rows[k][d], c))
+                    cutPrimitive(s, prims[k], d, c, rowSums.data() + offsets[k][d], kClasses);
+            for (int j = 0; j < moves[i].contactCount; ++j) {
+                const PreparedContact& pc = contacts[i][static_cast<std::size_t>(j)];
+                const std::size_t begin = out.size();
+                if (pc.active)
+                    contactPart(s, prims.data() + pc.primBegin, pc.primEnd - pc.primBegin, pc.stride, d, c, kClasses,
+                                hits, out);
+                rng[2 * i + static_cast<std::size_t>(j)] = {begin, out.size()};
+            }
+        }
+    };
+    if (work < 6000.0) {
+        for (int part = 0; part < parts; ++part) runPart(part);
+    } else {
+        tbb::parallel_for(tbb::blocked_range<int>(0, parts, 1), [&](const tbb::blocked_range<int>& r) {
+            for (int part = r.begin(); part != r.end(); ++part) runPart(part);
+        });
+    }
+    // 4. Per move, the sums in the order of a serial sweep: per grid and primitive the rows
+    // in row order, the primitives in order, the grids in order; a contact's rays in ray
+    // order (merging the parts of each grid). Independent of the thread count.
+    for (std::size_t i = 0; i < n; ++i) {
+        std::array<double, 3> removed{0.0, 0.0, 0.0};
+        for (int d = 0; d < 3; ++d)
+            for (std::size_t k = cuts[i].first; k < cuts[i].second; ++k) {
+                double sum = 0.0;
+                for (int i2 = rows[k][d].first; i2 <= rows[k][d].second; ++i2)
+                    sum += rowSums[offsets[k][d] + static_cast<std::size_t>(i2 - rows[k][d].first)];
+                removed[d] += sum;
+            }
+        result[i].removed = (removed[0] + removed[1] + removed[2]) * s.h_ * s.h_ / 3.0;
+        for (int j = 0; j < moves[i].contactCount; ++j) {
+            const PreparedContact& pc = contacts[i][static_cast<std::size_t>(j)];
+            if (!pc.active) continue;
+            double length = 0.0;
+            for (int d = 0; d < 3; ++d) {
+                std::array<std::size_t, kClasses> at, end;
+                for (int c = 0; c < kClasses; ++c) {
+                    const auto& r = contactRange[static_cast<std::size_t>(d * kClasses + c)][2 * i + static_cast<std::size_t>(j)];
+                    at[static_cast<std::size_t>(c)] = r.first;
+                    end[static_cast<std::size_t>(c)] = r.second;
+                }
+                for (;;) {
+                    int best = -1;
+                    std::size_t bestRay = 0;
+                    for (int c = 0; c < kClasses; ++c) {
+                        const auto cc = static_cast<std::size_t>(c);
+                        if (at[cc] == end[cc]) continue;
+                        const std::size_t ray = contactOut[static_cast<std::size_t>(d * kClasses + c)][at[cc]].first;
+                        if (best < 0 || ray < bestRay) {
+                            best = c;
+                            bestRay = ray;
+                        }
+                    }
+                    if (best < 0) break;
+                    const auto bc = static_cast<std::size_t>(best);
+                    length += contactOut[static_cast<std::size_t>(d * kClasses + best)][at[bc]].second;
+                    ++at[bc];
+                }
+            }
+            const int stride = pc.stride;
+            result[i].contact[static_cast<std::size_t>(j)] = length * s.h_ * s.h_ * stride * stride / 3.0;
+        }
+    }
+    return result;
+}
+
+std::vector<DexelStock::SimOutcome> DexelStock::simulate(const std::vector<SimMove>& moves)
+{
+    return DexelAccess::simulateImpl(*this, moves);
+}
+
 double DexelStock::cut(const SimCutter& cutter, const gcode::Vec4& from, const gcode::Vec4& to, double chordTolerance)
 {
-    return DexelAccess::cutImpl(*this, cutter, from, to, chordTolerance, {});
+    SimMove m;
+    m.cutter = &cutter;
+    m.from = from;
+    m.to = to;
+    m.chordTolerance = chordTolerance;
+    return DexelAccess::simulateImpl(*this, {m}).front().removed;
 }
 
 double DexelStock::cut(const SimCutter& cutter, const Vec3& from, const Vec3& to,
                        const Eigen::Matrix3d& stockToWorkRotation, const Vec3& offset, double chordTolerance)
 {
-    Eigen::Matrix3d toStock;
-    const StepFrame frame = fixedFrame(stockToWorkRotation, offset, toStock);
-    return DexelAccess::cutImpl(*this, cutter, noA(from), noA(to), chordTolerance, frame);
+    SimMove m;
+    m.cutter = &cutter;
+    m.from = noA(from);
+    m.to = noA(to);
+    m.fixedFrame = true;
+    m.stockToWorkRotation = stockToWorkRotation;
+    m.offset = offset;
+    m.chordTolerance = chordTolerance;
+    return DexelAccess::simulateImpl(*this, {m}).front().removed;
 }
 
 double DexelStock::collisionVolume(const SimCutter& cutter, double shankLength, const gcode::Vec4& from,

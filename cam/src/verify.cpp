@@ -354,7 +354,61 @@ VerifyResult runVerify(const VerifyInput& input, const VerifyParams& params, cor
         bool zRangeReported = false, yRangeReported = false, aReported = false;
         std::map<int, bool> unknownToolReported;
         int lastLine = 0;
-        for (const gcode::Move& m : run.moves) {
+        auto findTool = [&](int id) {
+            const VerifyTool* found = nullptr;
+            for (const auto& t : input.tools)
+                if (t.id == id) found = &t;
+            return found;
+        };
+        // The moves go to the stock in batches (DexelStock::simulate: the same figures as
+        // cut() and collisionVolume() move by move, with the grids as parallel streams);
+        // the checks below then read each move's figures in program order.
+        constexpr std::size_t kBatch = 4096;
+        constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
+        std::vector<DexelStock::SimMove> batch;
+        std::vector<DexelStock::SimOutcome> outcomes;
+        std::vector<std::size_t> slot;
+        std::size_t batchBegin = 0, batchEnd = 0;
+        auto simulateBatch = [&](std::size_t begin) {
+            batchBegin = begin;
+            batchEnd = std::min(run.moves.size(), begin + kBatch);
+            batch.clear();
+            slot.assign(batchEnd - batchBegin, kNone);
+            for (std::size_t k = batchBegin; k < batchEnd; ++k) {
+                const gcode::Move& m = run.moves[k];
+                const bool rapid = m.kind == gcode::Move::Rapid || m.kind == gcode::Move::Home;
+                if (!rapid && m.kind != gcode::Move::Feed && m.kind != gcode::Move::ArcFeed) continue;
+                if (m.start == m.end) continue;
+                const VerifyTool* tool = findTool(m.tool);
+                if (!tool) continue;
+                DexelStock::SimMove sm;
+                sm.cutter = &tool->cutter;
+                sm.from = m.start;
+                sm.to = m.end;
+                sm.chordTolerance = params.chordTolerance;
+                if (!side) {
+                    sm.fixedFrame = true;
+                    sm.stockToWorkRotation = setup.rotation;
+                    sm.offset = setup.offset;
+                }
+                if (tool->stickout > tool->cutter.fluteLength)
+                    sm.contacts[static_cast<std::size_t>(sm.contactCount++)] = {
+                        tool->cutter, tool->stickout - tool->cutter.fluteLength, params.collisionSpacing};
+                if (tool->holderDiameter > 0 && tool->holderLength > 0) {
+                    SimCutter holder = tool->cutter;
+                    holder.fluteLength = tool->stickout;
+                    holder.shankDiameter = tool->holderDiameter;
+                    sm.contacts[static_cast<std::size_t>(sm.contactCount++)] = {holder, tool->holderLength,
+                                                                               params.holderSpacing};
+                }
+                slot[k - batchBegin] = batch.size();
+                batch.push_back(sm);
+            }
+            outcomes = stock.simulate(batch);
+        };
+        for (std::size_t moveIndex = 0; moveIndex < run.moves.size(); ++moveIndex) {
+            if (moveIndex >= batchEnd) simulateBatch(moveIndex);
+            const gcode::Move& m = run.moves[moveIndex];
             if (m.line != lastLine) {
                 lastLine = m.line;
                 ++blocksDone;
@@ -404,9 +458,7 @@ VerifyResult runVerify(const VerifyInput& input, const VerifyParams& params, cor
                 }
             }
             if (m.start == m.end) continue;
-            const VerifyTool* tool = nullptr;
-            for (const auto& t : input.tools)
-                if (t.id == m.tool) tool = &t;
+            const VerifyTool* tool = findTool(m.tool);
             if (!tool) {
                 if (!unknownToolReported[m.tool]) {
                     unknownToolReported[m.tool] = true;
@@ -417,10 +469,8 @@ VerifyResult runVerify(const VerifyInput& input, const VerifyParams& params, cor
                 }
                 continue;
             }
-            const Vec3 from(m.start.x, m.start.y, m.start.z), to(m.end.x, m.end.y, m.end.z);
-            const double removed = side ? stock.cut(tool->cutter, m.start, m.end, params.chordTolerance)
-                                        : stock.cut(tool->cutter, from, to, setup.rotation, setup.offset,
-                                                    params.chordTolerance);
+            const DexelStock::SimOutcome& outcome = outcomes[slot[moveIndex - batchBegin]];
+            const double removed = outcome.removed;
             stats.removedVolume += removed;
             if (rapid && removed > params.crashVolume)
                 finding(VerifyFinding::Kind::RapidThroughMaterial, m,
@@ -428,12 +478,9 @@ VerifyResult runVerify(const VerifyInput& input, const VerifyParams& params, cor
             if (!rapid && m.spindle == 0.0 && removed > params.crashVolume)
                 finding(VerifyFinding::Kind::SpindleOff, m,
                         "cutting with the spindle off (" + fmt(removed, 3) + " mm^3 removed)", removed);
-            auto contact = [&](const SimCutter& part, double length, double spacing) {
-                return side ? stock.collisionVolume(part, length, m.start, m.end, spacing)
-                            : stock.collisionVolume(part, length, from, to, setup.rotation, setup.offset, spacing);
-            };
+            int contactIndex = 0;  // the contacts in the order simulateBatch() listed them
             if (tool->stickout > tool->cutter.fluteLength) {
-                const double v = contact(tool->cutter, tool->stickout - tool->cutter.fluteLength, params.collisionSpacing);
+                const double v = outcome.contact[static_cast<std::size_t>(contactIndex++)];
                 if (v > params.crashVolume)
                     finding(VerifyFinding::Kind::CutAboveFlutes, m,
                             "the shank above the " + fmt(tool->cutter.fluteLength, 2) + " mm flutes of T" +
@@ -441,10 +488,7 @@ VerifyResult runVerify(const VerifyInput& input, const VerifyParams& params, cor
                             v);
             }
             if (tool->holderDiameter > 0 && tool->holderLength > 0) {
-                SimCutter holder = tool->cutter;
-                holder.fluteLength = tool->stickout;
-                holder.shankDiameter = tool->holderDiameter;
-                const double v = contact(holder, tool->holderLength, params.holderSpacing);
+                const double v = outcome.contact[static_cast<std::size_t>(contactIndex++)];
                 if (v > params.crashVolume)
                     finding(VerifyFinding::Kind::HolderContact, m,
                             "the tool holder (" + fmt(tool->holderDiameter, 1) + " mm, " + fmt(tool->stickout, 1) +

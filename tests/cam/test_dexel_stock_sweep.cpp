@@ -3,7 +3,7 @@
 //
 // DexelStock::cut() skips rays three ways before the exact per-ray interval (bricks whose
 // occupancy bits miss, rays whose material misses the primitive's box range, rays whose
-// material misses a cheap superset of the interval), and runs a move on six (grid,
+// material misses a cheap superset of the interval), and runs a move on twelve (grid,
 // brick-row class) parts in parallel with the row sums reduced in a fixed order. These
 // tests check that the result is still the exact sweep (sampled brute force: a point is
 // material when it was in the stock and no tool position of the move holds it), that the

@@ -104,8 +104,9 @@ public:
     /// over the three grids). Throws core::UsageError for a bad cutter or tolerance.
     /// Cost: only the rays under each primitive's footprint are visited (per row, not the
     /// bounding box), bricks of 8 x 8 rays without material in range are skipped, moves
-    /// beyond the material's radius about X return at once, and the three grids are cut
-    /// concurrently (the result does not depend on the thread count).
+    /// beyond the material's radius about X return at once, and the three grids (each in 4
+    /// bands of brick rows) are cut concurrently (the result does not depend on the thread
+    /// count). Many small moves: simulate() runs a whole batch that way, far cheaper.
     double cut(const SimCutter& cutter, const gcode::Vec4& from, const gcode::Vec4& to, double chordTolerance = 0.01);
     /// The same in a fixed setup frame (3-axis end setups): work coordinates
     /// p_w = stockToWorkRotation p_s + offset (mm; the rotation orthonormal, det +1), the
@@ -130,6 +131,37 @@ public:
     double collisionVolume(const SimCutter& cutter, double shankLength, const core::Vec3& from, const core::Vec3& to,
                            const Eigen::Matrix3d& stockToWorkRotation, const core::Vec3& offset,
                            double sampleSpacing = 0.0) const;
+
+    /// One move of a simulate() batch: the cut of cut() (A axis, or the fixed setup frame
+    /// when fixedFrame; then from/to.a are ignored), then up to two collisionVolume()
+    /// checks measured right after that cut (shank, holder).
+    struct SimMove {
+        struct Contact {
+            SimCutter part;             ///< its fluteLength is where the checked cylinder starts, mm
+            double length = 0.0;        ///< mm, > 0: the checked cylinder's length
+            double sampleSpacing = 0.0; ///< mm, >= 0 (collisionVolume())
+        };
+        const SimCutter* cutter = nullptr;  ///< non-null, outlives the call
+        gcode::Vec4 from{}, to{};           ///< work coordinates, mm and degrees
+        bool fixedFrame = false;
+        Eigen::Matrix3d stockToWorkRotation = Eigen::Matrix3d::Identity();  ///< fixedFrame only
+        core::Vec3 offset = core::Vec3::Zero();                              ///< fixedFrame only, mm
+        double chordTolerance = 0.01;       ///< mm, > 0
+        std::array<Contact, 2> contacts{};
+        int contactCount = 0;               ///< 0..2
+    };
+    /// What simulate() measured for one move: removed volume (cut()) and each contact's
+    /// volume (collisionVolume()), mm^3.
+    struct SimOutcome {
+        double removed = 0.0;
+        std::array<double, 2> contact{0.0, 0.0};
+    };
+    /// Runs the moves in order: bit for bit the same state and figures as calling cut()
+    /// then each contact's collisionVolume() move by move, but the grids (and bands of
+    /// brick rows within them) run as independent streams over the whole batch, in
+    /// parallel, which keeps both cores busy on the many small finishing moves. Every move
+    /// is validated (the errors of cut() and collisionVolume()) before anything is cut.
+    std::vector<SimOutcome> simulate(const std::vector<SimMove>& moves);
 
     /// Majority vote of the three dexels through the point's cell (file comment).
     bool isMaterial(const core::Vec3& stockPoint) const;
