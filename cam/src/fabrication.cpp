@@ -81,6 +81,7 @@ private:
 #include <limits>
 #include <map>
 #include <numbers>
+#include <set>
 
 #include "frame_text.hpp"
 
@@ -105,6 +106,8 @@ const core::ParamTable<FabricationParams>& fabricationParamTable()
          "clear the material beside the model down to the rotation axis (off: the seed's walls only)"},
         {"stock-segments", &FabricationParams::stockSegments, "", 16, 4096,
          "polygon sides of the stock cylinder mesh"},
+        {"fab-grid-stagger", &FabricationParams::gridStagger, "", 0.0, 1.0,
+         "shift of each side setup's grid along the axis, in cells (golden-ratio sequence; 0: one grid for all)"},
         {"fab-end-setups", &FabricationParams::endSetups, "add the two end setups after the sides"},
         {"fab-bottom-first", &FabricationParams::bottomFirst, "mill the bottom end (x = 0) before the top end"}};
     return table;
@@ -249,7 +252,10 @@ struct RoundedMesh {
 /// edge of each such face (or at such a vertex) is collapsed when the link condition holds
 /// (so the mesh stays a closed 2-manifold), keeping the edge's smaller endpoint (by
 /// coordinates): every choice is made from the coordinates and the indices, so the result
-/// is deterministic. Stops after 12 rounds; what is left is counted in the result.
+/// is deterministic. Stops after 12 rounds; what is left is counted in the result. Only
+/// the first round (and one after remove_degenerate_faces changed something) runs
+/// core::checkMesh on the whole mesh; the others re-check the faces around the collapses
+/// (localCheck: the same lists, david's outputs byte-identical, a fraction of the time).
 /// The exact mesh with its points rounded to the nearest double (stock frame). Reads the
 /// exact values (not the lazy interval, whose midpoint depends on what was evaluated
 /// before): the same on every run. Epeck's lazy numbers are not safe to evaluate from two
@@ -267,6 +273,142 @@ ISurface snapshotOf(const ESurface& m)
     return s;
 }
 
+/// A face by its corners' coordinates (sorted): it names the same triangle across the
+/// re-indexing of a repair round.
+using FaceKey = std::array<double, 9>;
+FaceKey faceKey(const core::Mesh& m, core::Index f)
+{
+    std::array<std::array<double, 3>, 3> c{};
+    const auto idx = m.face(f);
+    for (std::size_t k = 0; k < 3; ++k) c[k] = {m.vertices[idx[k]].x(), m.vertices[idx[k]].y(), m.vertices[idx[k]].z()};
+    std::sort(c.begin(), c.end());
+    FaceKey key{};
+    for (std::size_t k = 0; k < 9; ++k) key[k] = c[k / 3][k % 3];
+    return key;
+}
+
+/// The degenerate and self-intersecting faces of `m` (a triangle mesh) after a repair round
+/// whose edge collapses kept vertices at `kept`, given those of the mesh before the round
+/// (by FaceKey): a collapse changes only the faces around the kept vertex ("dirty"), so a
+/// face pair whose status can have changed has a dirty face, and the other face's closed
+/// box overlaps that face's box (core's self-intersection test looks only at such pairs).
+/// The sub-mesh of the dirty faces and the faces whose boxes overlap theirs is checked
+/// with core::checkMesh (the degenerate-area threshold scaled to the same `minArea` mm^2);
+/// every other face keeps its earlier status. Same lists (sorted face indices) as a full
+/// check of `m`.
+void localCheck(const core::Mesh& m, const std::vector<std::array<double, 3>>& kept, double minArea,
+                const std::set<FaceKey>& badDegenerateBefore, const std::set<FaceKey>& badSelfBefore,
+                std::vector<core::Index>& degenerateFaces, std::vector<core::Index>& selfFaces)
+{
+    const std::size_t nf = m.faceCount();
+    std::vector<std::array<double, 3>> keptSorted = kept;
+    std::sort(keptSorted.begin(), keptSorted.end());
+    auto isKept = [&](const Vec3& p) {
+        return std::binary_search(keptSorted.begin(), keptSorted.end(), std::array<double, 3>{p.x(), p.y(), p.z()});
+    };
+    struct Box {
+        Vec3 lo, hi;
+    };
+    auto boxOf = [&](std::size_t f) {
+        const auto idx = m.face(f);
+        Box b{m.vertices[idx[0]], m.vertices[idx[0]]};
+        for (std::size_t k = 1; k < idx.size(); ++k) {
+            b.lo = b.lo.cwiseMin(m.vertices[idx[k]]);
+            b.hi = b.hi.cwiseMax(m.vertices[idx[k]]);
+        }
+        return b;
+    };
+    std::vector<char> inSub(nf, 0);
+    std::vector<Box> dirty;
+    for (std::size_t f = 0; f < nf; ++f) {
+        const auto idx = m.face(f);
+        bool d = false;
+        for (const auto i : idx) d = d || isKept(m.vertices[i]);
+        if (d) {
+            inSub[f] = 1;
+            dirty.push_back(boxOf(f));
+        }
+    }
+    if (!dirty.empty()) {
+        // A uniform hash grid of the dirty boxes (cell: the largest dirty box extent).
+        double cell = 0;
+        for (const Box& b : dirty) cell = std::max(cell, (b.hi - b.lo).maxCoeff());
+        cell = std::max(cell, 1e-6);
+        std::map<std::array<long long, 3>, std::vector<std::size_t>> bins;
+        auto cellOf = [&](const Vec3& p) {
+            return std::array<long long, 3>{static_cast<long long>(std::floor(p.x() / cell)),
+                                            static_cast<long long>(std::floor(p.y() / cell)),
+                                            static_cast<long long>(std::floor(p.z() / cell))};
+        };
+        for (std::size_t k = 0; k < dirty.size(); ++k) {
+            const auto a = cellOf(dirty[k].lo), b = cellOf(dirty[k].hi);
+            for (long long x = a[0]; x <= b[0]; ++x)
+                for (long long y = a[1]; y <= b[1]; ++y)
+                    for (long long z = a[2]; z <= b[2]; ++z) bins[{x, y, z}].push_back(k);
+        }
+        for (std::size_t f = 0; f < nf; ++f) {
+            if (inSub[f]) continue;
+            const Box fb = boxOf(f);
+            const auto a = cellOf(fb.lo), b = cellOf(fb.hi);
+            bool hit = false;
+            for (long long x = a[0]; x <= b[0] && !hit; ++x)
+                for (long long y = a[1]; y <= b[1] && !hit; ++y)
+                    for (long long z = a[2]; z <= b[2] && !hit; ++z) {
+                        const auto it = bins.find({x, y, z});
+                        if (it == bins.end()) continue;
+                        for (const std::size_t k : it->second) {
+                            const Box& d = dirty[k];
+                            if ((fb.lo.array() <= d.hi.array()).all() && (d.lo.array() <= fb.hi.array()).all()) {
+                                hit = true;
+                                break;
+                            }
+                        }
+                    }
+            if (hit) inSub[f] = 1;
+        }
+    }
+    // The sub-mesh (shared vertices stay shared) and its check.
+    core::Mesh sub;
+    std::vector<core::Index> subFace, vmap(m.vertexCount(), std::numeric_limits<core::Index>::max());
+    for (std::size_t f = 0; f < nf; ++f) {
+        if (!inSub[f]) continue;
+        std::array<core::Index, 3> t{};
+        const auto idx = m.face(f);
+        for (std::size_t k = 0; k < 3; ++k) {
+            if (vmap[idx[k]] == std::numeric_limits<core::Index>::max()) vmap[idx[k]] = sub.addVertex(m.vertices[idx[k]]);
+            t[k] = vmap[idx[k]];
+        }
+        sub.addTriangle(t[0], t[1], t[2]);
+        subFace.push_back(static_cast<core::Index>(f));
+    }
+    std::vector<char> isDegenerate(nf, 0), isSelf(nf, 0);
+    if (sub.faceCount() > 0) {
+        Vec3 lo = sub.vertices[0], hi = sub.vertices[0];
+        for (const Vec3& v : sub.vertices) {
+            lo = lo.cwiseMin(v);
+            hi = hi.cwiseMax(v);
+        }
+        core::CheckParams cp;
+        cp.maxExamples = std::numeric_limits<std::size_t>::max();
+        const double diag = (hi - lo).norm();
+        cp.degenerateAreaRatio = diag > 0 ? minArea / (diag * diag) : 0.0;
+        const core::CheckReport r = core::checkMesh(sub, cp);
+        for (const auto f : r.degenerateFaces) isDegenerate[subFace[f]] = 1;
+        for (const auto f : r.selfIntersectingFaces) isSelf[subFace[f]] = 1;
+    }
+    degenerateFaces.clear();
+    selfFaces.clear();
+    for (std::size_t f = 0; f < nf; ++f) {
+        if (!inSub[f] && (!badDegenerateBefore.empty() || !badSelfBefore.empty())) {
+            const FaceKey key = faceKey(m, static_cast<core::Index>(f));
+            isDegenerate[f] = badDegenerateBefore.count(key) > 0;
+            isSelf[f] = badSelfBefore.count(key) > 0;
+        }
+        if (isDegenerate[f]) degenerateFaces.push_back(static_cast<core::Index>(f));
+        if (isSelf[f]) selfFaces.push_back(static_cast<core::Index>(f));
+    }
+}
+
 /// `s`: snapshotOf(the exact mesh); consumed.
 RoundedMesh roundExact(ISurface s, const Eigen::Matrix3d& rot, const Vec3& off)
 {
@@ -280,8 +422,20 @@ RoundedMesh roundExact(ISurface s, const Eigen::Matrix3d& rot, const Vec3& off)
     core::CheckParams cp;
     cp.maxExamples = std::numeric_limits<std::size_t>::max();
     core::Mesh cm;
+    // The first round checks the whole mesh; a later round re-checks only the faces a
+    // collapse can have changed (localCheck), unless remove_degenerate_faces changed the
+    // mesh too, which is not tracked: then the whole mesh again.
+    std::vector<std::array<double, 3>> keptPoints;  // where the last round's collapses kept a vertex
+    std::set<FaceKey> badDegenerate, badSelf;       // the last check's bad faces, by geometry
+    bool fullCheck = true;
+    double minArea = 0;
     for (int round = 0;; ++round) {
-        PMP::remove_degenerate_faces(s);
+        std::vector<ISurface::Face_index> degenerate;
+        PMP::degenerate_faces(s, std::back_inserter(degenerate));
+        if (!degenerate.empty()) {
+            PMP::remove_degenerate_faces(s);
+            fullCheck = true;
+        }
         s.collect_garbage();
         // remove_degenerate_faces may place a vertex between others: back onto floats.
         for (const auto v : s.vertices()) {
@@ -289,13 +443,26 @@ RoundedMesh roundExact(ISurface s, const Eigen::Matrix3d& rot, const Vec3& off)
             s.point(v) = IPoint(toFloat(p.x()), toFloat(p.y()), toFloat(p.z()));
         }
         cm = toCore(s);
-        const core::CheckReport r = core::checkMesh(cm, cp);
-        const double minArea = cp.degenerateAreaRatio * r.diagonal * r.diagonal;
+        std::vector<core::Index> degenerateFaces, selfFaces;
+        if (fullCheck) {
+            const core::CheckReport r = core::checkMesh(cm, cp);
+            minArea = cp.degenerateAreaRatio * r.diagonal * r.diagonal;
+            degenerateFaces = r.degenerateFaces;
+            selfFaces = r.selfIntersectingFaces;
+            out.nonManifold = r.nonManifoldEdgeCount + r.nonManifoldVertexCount;
+            out.boundary = r.boundaryEdgeCount;
+        } else {
+            localCheck(cm, keptPoints, minArea, badDegenerate, badSelf, degenerateFaces, selfFaces);
+        }
+        badDegenerate.clear();
+        badSelf.clear();
+        for (const auto f : degenerateFaces) badDegenerate.insert(faceKey(cm, f));
+        for (const auto f : selfFaces) badSelf.insert(faceKey(cm, f));
+        fullCheck = false;
+        keptPoints.clear();
         const std::vector<core::Index> same = coincidentVertices(cm);
-        out.badFaces = r.degenerateFaceCount + r.selfIntersectingFaceCount;
+        out.badFaces = degenerateFaces.size() + selfFaces.size();
         out.coincident = same.size();
-        out.nonManifold = r.nonManifoldEdgeCount + r.nonManifoldVertexCount;
-        out.boundary = r.boundaryEdgeCount;
         if ((out.badFaces == 0 && out.coincident == 0) || round == 12) break;
         // Per bad face (or coincident vertex), its edges (its umbrella's) shortest first; the
         // first one whose collapse keeps the mesh a 2-manifold is collapsed.
@@ -314,8 +481,8 @@ RoundedMesh roundExact(ISurface s, const Eigen::Matrix3d& rot, const Vec3& off)
             for (const auto& [l, ei] : c) e.push_back(ei);
             todo.push_back(std::move(e));
         };
-        for (auto f : r.degenerateFaces) candidates(s.halfedge(ISurface::Face_index(f)), false);
-        for (auto f : r.selfIntersectingFaces) candidates(s.halfedge(ISurface::Face_index(f)), false);
+        for (auto f : degenerateFaces) candidates(s.halfedge(ISurface::Face_index(f)), false);
+        for (auto f : selfFaces) candidates(s.halfedge(ISurface::Face_index(f)), false);
         for (auto v : same) candidates(s.halfedge(ISurface::Vertex_index(v)), true);
         // A collapse is valid when none of the faces it keeps degenerates or turns over.
         auto collapseOk = [&](ISurface::Halfedge_index h) {  // removes source(h), keeps target(h)
@@ -360,6 +527,7 @@ RoundedMesh roundExact(ISurface s, const Eigen::Matrix3d& rot, const Vec3& off)
                 const IPoint keep = s.point(s.target(h));
                 const auto v = CGAL::Euler::collapse_edge(s.edge(h), s);
                 s.point(v) = keep;
+                keptPoints.push_back({keep.x(), keep.y(), keep.z()});
                 ++collapsed;
                 changed = true;
                 break;
@@ -369,26 +537,27 @@ RoundedMesh roundExact(ISurface s, const Eigen::Matrix3d& rot, const Vec3& off)
         out.collapsedEdges += collapsed;
         if (collapsed == 0) break;
     }
+    if (out.collapsedEdges > 0) {
+        // The local checks do not look at the connectivity: count it on the final mesh.
+        core::CheckParams topology = cp;
+        topology.selfIntersections = false;
+        const core::CheckReport r = core::checkMesh(cm, topology);
+        out.nonManifold = r.nonManifoldEdgeCount + r.nonManifoldVertexCount;
+        out.boundary = r.boundaryEdgeCount;
+    }
     out.mesh = canonical(cm);
     return out;
 }
 
-/// Volume (mm^3) of a closed exact mesh, its points rounded to double (stock frame).
-double exactVolume(const ESurface& m)
+/// Volume (mm^3) of a closed mesh: snapshotOf(an exact mesh), the exact points rounded to
+/// double (stock frame), as exactVolume without reading the exact numbers again.
+double snapshotVolume(const ISurface& m)
 {
-    std::vector<Vec3> p(m.num_vertices());
-    for (const auto v : m.vertices()) {
-        const EPoint& q = m.point(v);
-        p[static_cast<std::size_t>(v)] = Vec3(CGAL::to_double(CGAL::exact(q.x())), CGAL::to_double(CGAL::exact(q.y())),
-                                              CGAL::to_double(CGAL::exact(q.z())));
-    }
     double vol = 0;
     for (const auto f : m.faces()) {
         const auto h = m.halfedge(f);
-        const Vec3& a = p[static_cast<std::size_t>(m.source(h))];
-        const Vec3& b = p[static_cast<std::size_t>(m.target(h))];
-        const Vec3& c = p[static_cast<std::size_t>(m.target(m.next(h)))];
-        vol += a.dot(b.cross(c));
+        const IPoint &a = m.point(m.source(h)), &b = m.point(m.target(h)), &c = m.point(m.target(m.next(h)));
+        vol += Vec3(a.x(), a.y(), a.z()).dot(Vec3(b.x(), b.y(), b.z()).cross(Vec3(c.x(), c.y(), c.z())));
     }
     return vol / 6.0;
 }
@@ -1031,6 +1200,7 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
         }
     } waitGuard{rounding};
     ISurface currentSnap = snapshotOf(current);
+    double currentVolume = snapshotVolume(currentSnap);
     auto intersectStep = [&](const std::string& name, const core::Mesh& shapeSetup, const Eigen::Matrix3d& rot,
                              const Vec3& off, FabricationSetup& out) {
         // The shape into the stock frame (doubles: it is an input), then current ∩ shape.
@@ -1050,7 +1220,7 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
         // The stock before the corefinement refines it: the previous target, canonical.
         pd.stockSnap = currentSnap;
         rounding.run([&pd] { pd.stock = roundExact(std::move(pd.stockSnap), pd.rot, pd.off); });
-        const double stockVolume = exactVolume(current);
+        const double stockVolume = currentVolume;
         const bool ok = PMP::corefine_and_compute_intersection(current, shape, result);
         if (!ok || result.is_empty() || !CGAL::is_closed(result))
             throw core::InputError("fabrication: the boolean of setup " + name +
@@ -1059,13 +1229,14 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
         pd.canonical = canonicalizeExact(result);
         // Only the outputs are rounded; `current` (exact) goes on to the next operation.
         currentSnap = snapshotOf(result);
+        currentVolume = snapshotVolume(currentSnap);
         pd.targetSnap = currentSnap;
         rounding.run([&pd] { pd.target = roundExact(std::move(pd.targetSnap), pd.rot, pd.off); });
         out.shape = shapeSetup;
         // Volumes of the exact meshes (their points to double, stock frame): the stock of a
         // setup and the target of the one before have the same volume to the last bit.
         out.stockVolume = stockVolume;
-        out.targetVolume = exactVolume(result);
+        out.targetVolume = currentVolume;
         out.removedVolume = out.stockVolume - out.targetVolume;
         current = std::move(result);
     };
@@ -1109,7 +1280,16 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
     for (std::size_t i = 0; i < n; ++i) {
         const SetupPlan& s = sides[order[i]];
         for (int ci : s.chartIndex) done[static_cast<std::size_t>(ci)] = 1;
-        const HeightField hf = embed(c.model, sideInput(order[i], done), sg, params);
+        // This setup's grid, staggered along the axis (gridStagger in the header).
+        Grid gk = sg;
+        HeightInput hk = sideInput(order[i], done);
+        const double stagger = params.gridStagger * std::fmod(0.6180339887498949 * double(i + 1), 1.0);
+        if (stagger > 0) {
+            gk.x0 -= stagger * gk.cell;
+            gk.nx += 1;
+            hk.keep = sideKeep(c, sides[order[i]], gk, sideHigh);
+        }
+        const HeightField hf = embed(c.model, hk, gk, params);
         FabricationSetup fs;
         fs.kind = FabricationSetup::Kind::Side;
         fs.aDeg = s.aDeg;

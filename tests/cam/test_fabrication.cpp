@@ -284,6 +284,9 @@ TEST(Fabrication, BadInput)
         bad = params;
         bad.resolution = -1;
         EXPECT_THROW(runFabrication(boxPlan(), bad, progress), core::UsageError);
+        bad = params;
+        bad.gridStagger = 1.5;  // more than one cell
+        EXPECT_THROW(runFabrication(boxPlan(), bad, progress), core::UsageError);
     }
     {
         core::NullProgress cancelled;

@@ -81,12 +81,24 @@ struct FabricationParams {
     double protectMargin = 3.0;      ///< mm: air this close to a later chart's column is not cleared
     bool clearAir = true;            ///< clear the air beside the model down to the axis plane (false: the seed's walls only)
     int stockSegments = 128;         ///< polygon sides of the stock cylinder (chord error R (1 - cos(pi/n)))
+    /// Fraction of a cell, [0, 1]: the k-th side setup of the chain (k = 1, 2, ...) samples
+    /// its height field on the grid shifted along the axis by -gridStagger frac(k phi) cells
+    /// (phi the golden ratio; the conflict matrix keeps the unshifted grid). With one grid
+    /// for all setups (0), every side shape has its creases on the same planes x = const,
+    /// and each boolean meets the earlier shapes' faces edge on edge in those planes:
+    /// degenerate cases that CGAL's exact kernel decides in rational arithmetic. Measured on
+    /// david (9 sides + 2 ends): 1 cuts the booleans from about 135 s to 41 s, but it moves
+    /// the shapes (within one cell of the model), and on a grid-aligned box the rounded
+    /// stock then differs from the exact one by 3e-5 of its volume (too much repair): so the
+    /// default stays 0, the shapes exactly as with one grid.
+    double gridStagger = 0.0;
     bool endSetups = true;           ///< add the two end setups after the sides
     bool bottomFirst = true;         ///< mill the bottom end (x = 0) first, as JobParams::bottomFirst
 };
 
 /// Flags: wall-angle (deg), first-layer-offset, step-width, step-height, fab-resolution,
-/// protect-margin (mm), clear-air, stock-segments, fab-end-setups, fab-bottom-first.
+/// protect-margin (mm), clear-air, stock-segments, fab-grid-stagger (cells), fab-end-setups,
+/// fab-bottom-first.
 const core::ParamTable<FabricationParams>& fabricationParamTable();
 
 struct FabricationSetup {
