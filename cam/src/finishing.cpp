@@ -240,9 +240,32 @@ void refineSegment(const FinishingInput& in, const core::Vec3& a, const core::Ve
                    std::vector<core::Vec3>& out)
 {
     if (depth <= 0 || (b - a).head<2>().norm() <= minSplit) return;
-    const core::Vec3 m = (a + b) / 2;
-    const double zm = dropTool(in, m.x(), m.y());
-    if (zm <= m.z() + 1e-4) return;
+    core::Vec3 m = (a + b) / 2;
+    double zm = dropTool(in, m.x(), m.y());
+    if (zm <= m.z() + 1e-4) {
+        // The tool's height has cliffs where a shank or holder starts to clear something: a
+        // steep chord whose midpoint height is far from the mean of its ends jumps there,
+        // and the chord may leave the top of the cliff early on either side of the midpoint.
+        // Bisect towards the jump (the half with the larger rise) and split where the chord
+        // is below the tool's height.
+        const double dz = b.z() - a.z();
+        if (std::abs(dz) <= (b - a).head<2>().norm() || std::abs(zm - m.z()) <= 0.25 * std::abs(dz)) return;
+        double t0 = 0, t1 = 1, tm = 0.5, h0 = a.z(), h1 = b.z(), hm = zm;
+        bool split = false;
+        for (int it = 0; it < 12 && !split; ++it) {
+            if (std::abs(hm - h0) >= std::abs(h1 - hm)) { t1 = tm; h1 = hm; }
+            else { t0 = tm; h0 = hm; }
+            tm = (t0 + t1) / 2;
+            const core::Vec3 q = a + tm * (b - a);
+            hm = dropTool(in, q.x(), q.y());
+            if (hm > q.z() + 1e-4) {
+                m = q;
+                zm = hm;
+                split = true;
+            }
+        }
+        if (!split) return;
+    }
     const core::Vec3 mid(m.x(), m.y(), zm);
     refineSegment(in, a, mid, depth - 1, minSplit, out);
     out.push_back(mid);
@@ -380,7 +403,24 @@ FinishingResult runFinishing(const FinishingInput& input, const FinishingParams&
         if (!(input.finishedTolerance >= 0) || !std::isfinite(input.finishedTolerance))
             throw core::UsageError("finishing: the finished tolerance must be a length >= 0 (mm)");
     }
-    auto finishedCell = [&](std::size_t c) { return stock.z[c] <= targetTop[c] + input.finishedTolerance; };
+    // The exact test keeps the parts `finishedTolerance` off the target sideways (their
+    // diameter carries the margin): on a wall of slope s that is s times as much height.
+    // The slope per cell is the smaller one-sided difference per axis, so that a cell at the
+    // foot of a cliff counts as flat; at most 3 (72 deg).
+    std::vector<double> finishedTol(targetTop.size(), input.finishedTolerance);
+    if (banded) {
+        auto topAt = [&](int i, int j) { return targetTop[static_cast<std::size_t>(j) * stock.nx + i]; };
+        for (int j = 1; j + 1 < stock.ny; ++j)
+            for (int i = 1; i + 1 < stock.nx; ++i) {
+                const double zc = topAt(i, j);
+                const double zs[4] = {topAt(i - 1, j), topAt(i + 1, j), topAt(i, j - 1), topAt(i, j + 1)};
+                if (!std::isfinite(zc) || !std::all_of(zs, zs + 4, [](double v) { return std::isfinite(v); })) continue;
+                const double sx = std::min(std::abs(zc - zs[0]), std::abs(zs[1] - zc)) / stock.cell;
+                const double sy = std::min(std::abs(zc - zs[2]), std::abs(zs[3] - zc)) / stock.cell;
+                finishedTol[static_cast<std::size_t>(j) * stock.nx + i] = input.finishedTolerance * std::clamp(std::hypot(sx, sy), 1.0, 3.0);
+            }
+    }
+    auto finishedCell = [&](std::size_t c) { return stock.z[c] <= targetTop[c] + finishedTol[c]; };
     std::vector<double> prevTip(z.size(), std::numeric_limits<double>::infinity());
     // Per band, the input that dropTool sees: the same tool and target, and the band's
     // floor (its level, the clearance of the wider parts, the caller's minTip) as minTip.

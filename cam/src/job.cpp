@@ -389,15 +389,18 @@ std::vector<FinishingInput::ToolPart> toolParts(const machine::Tool& t, double a
 /// centres, from a tri-dexel of about that cell): each part is widened by a cell on every
 /// side and lowered by a cell, so what lies between the samples is cleared too (fresa
 /// verify at finer cells found slivers touched without this margin). `holderCells` cells
-/// for the holder instead: the finishing looks its clearance up at the tip's nearest
-/// cell, so the tip may be half a cell diagonal (cell / sqrt 2) from the centre it was
-/// computed for, and material half a cell diagonal beyond a sampled centre is not seen
-/// (fresa verify of the kitten at 0.1 mm found the 19 mm holder's rim grazing walls, up
-/// to 0.26 mm^3 a move, with one cell).
-std::vector<std::pair<double, double>> widerParts(const machine::Tool& t, double cell, double holderCells = 1.0)
+/// for the holder and `shankCells` for the shank instead: the finishing looks its
+/// clearance up at the tip's nearest cell, so the tip may be half a cell diagonal
+/// (cell / sqrt 2) from the centre it was computed for, and material half a cell diagonal
+/// beyond a sampled centre is not seen (fresa verify of the kitten at 0.1 mm found the
+/// 19 mm holder's rim grazing walls, up to 0.26 mm^3 a move, with one cell; and at 0.2 mm
+/// the 3 mm shank grazing the roughing's walls, 0.016 mm^3, with one cell for the shank).
+std::vector<std::pair<double, double>> widerParts(const machine::Tool& t, double cell, double holderCells = 1.0,
+                                                  double shankCells = 1.0)
 {
     std::vector<std::pair<double, double>> parts;
-    if (t.shankDiameter > t.diameter + 1e-9) parts.emplace_back(t.shankDiameter + 2 * cell, std::max(0.0, t.fluteLength - cell));
+    if (t.shankDiameter > t.diameter + 1e-9)
+        parts.emplace_back(t.shankDiameter + 2 * shankCells * cell, std::max(0.0, t.fluteLength - cell));
     const double h = holderCells * cell;
     if (t.holderDiameter > std::max(t.diameter, t.shankDiameter) + 1e-9)
         parts.emplace_back(t.holderDiameter + 2 * h, std::max(0.0, t.stickout - h));
@@ -776,6 +779,18 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
     addCylinder(keepSides, xMaxModel, ctx.L + 1.0, slabRadius, 96);
     addPrism(keepSides, ctx.stockModel, plan.faceChart, plan.charts, JobPlan::ChartInfo::Kind::Bottom, xMinModel);
     addPrism(keepSides, ctx.stockModel, plan.faceChart, plan.charts, JobPlan::ChartInfo::Kind::Top, xMaxModel);
+    // The finishing's keep-out: the roughing leaves its radial allowance on the slabs' faces
+    // too (its floor holds the allowance off them), and the sides never remove it: the
+    // finishing tool, its shank and holder must keep off the slabs as they are, the
+    // allowance further in.
+    core::Mesh keepFinish = ctx.stockModel;
+    {
+        const double grow = params.radialAllowance + params.gridCell;
+        addCylinder(keepFinish, -1.0, xMinModel + grow, slabRadius, 96);
+        addCylinder(keepFinish, xMaxModel - grow, ctx.L + 1.0, slabRadius, 96);
+        addPrism(keepFinish, ctx.stockModel, plan.faceChart, plan.charts, JobPlan::ChartInfo::Kind::Bottom, xMinModel);
+        addPrism(keepFinish, ctx.stockModel, plan.faceChart, plan.charts, JobPlan::ChartInfo::Kind::Top, xMaxModel);
+    }
 
     // Grids (work frame). Sides: x over the stock, y across it; ends: the end face.
     const double cell = params.gridCell;
@@ -790,14 +805,18 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
     struct SideData {
         core::Mesh work;
         std::unique_ptr<DropCutter> dc;
+        core::Mesh finishWork;                 ///< keepFinish in the setup frame
+        std::unique_ptr<DropCutter> finishDc;  ///< the finishing's target
     };
     std::vector<SideData> sideData(sides.size());
     const Cutter finishCutter = cutterOf(finish);
     const double Rb = finishCutter.diameter / 2;
     // The shank and holder of the finishing tool are kept off the target (FinishingInput::
-    // above) with a margin a little above the scallop height: the finished surface they pass
-    // is the target plus its scallops (the bands' floor leaves finished cells to this test).
-    const double finishPartMargin = std::max(0.05, 2 * params.finishing.scallop);
+    // above) with a margin above the scallop height: the finished surface they pass is the
+    // target plus its scallops (the bands' floor leaves finished cells to this test), and on
+    // the steep walls the passes run along, the scallops between passes 0.28 mm apart stand
+    // about 0.1 mm off a 65 deg wall (0.05 let the shank graze them, fresa verify at 0.05 mm).
+    const double finishPartMargin = std::max(0.1, 2 * params.finishing.scallop);
     const std::vector<FinishingInput::ToolPart> finishAbove = toolParts(finish, finishPartMargin);
     auto finishingInput = [&](const DropCutter* dc) {
         FinishingInput fi;
@@ -825,6 +844,8 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
     for (std::size_t k = 0; k < sides.size(); ++k) {
         sideData[k].work = transformed(keepSides, sides[k].frame);
         sideData[k].dc = std::make_unique<DropCutter>(sideData[k].work);
+        sideData[k].finishWork = transformed(keepFinish, sides[k].frame);
+        sideData[k].finishDc = std::make_unique<DropCutter>(sideData[k].finishWork);
         progress.report(0.02 + 0.03 * double(k + 1) / sides.size(), "job setups");
     }
 
@@ -857,7 +878,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         const Frame& fr = sides[setup].frame;
         const Vec3 n = fr.rotation * ctx.normal[f];
         if (n.z() <= 0.0) return false;
-        const FinishingInput fi = finishingInput(sideData[setup].dc.get());
+        const FinishingInput fi = finishingInput(sideData[setup].finishDc.get());
         for (const Vec3& q : facePoints(f, whole)) {
             const Vec3 p = fr.apply(q);
             if (!sideMasks[setup].at(p.x(), p.y())) return false;
@@ -994,13 +1015,13 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         std::optional<Operation> finishOp;
         if (!params.rotaryFinishing) {
             t0 = Clock::now();
-            FinishingInput fi = finishingInput(sideData[k].dc.get());
+            FinishingInput fi = finishingInput(sideData[k].finishDc.get());
             fi.region = sideMasks[k];
             fi.stockTop = topAfter;
             // The shank and holder clear the material as each top-down band finds it
             // (FinishingInput::clearanceParts).
             fi.clearanceStock = topAfter;
-            fi.clearanceParts = widerParts(finish, topAfter.cell, 2.0);
+            fi.clearanceParts = widerParts(finish, topAfter.cell, 2.0, 1.5);
             fi.floorZ = -ctx.Rs - 1;
             FinishingResult fr = finishRegion(fi, clearZ, sideCov[k], sub, 0.55);
             Operation fo = finishingOp("finishing chart" + std::string(sp.charts.size() > 1 ? "s " : " ") + chartList + " (raster " +
@@ -1190,7 +1211,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
         {
             HeightGrid left = ri.floor;
             for (std::size_t i = 0; i < left.z.size(); ++i) left.z[i] = std::min(0.0, left.z[i] + ctx.roughing.stepdown);
-            fi.clearanceParts = widerParts(finish, left.cell, 2.0);
+            fi.clearanceParts = widerParts(finish, left.cell, 2.0, 1.5);
             fi.clearanceStock = std::move(left);
         }
         fi.floorZ = -moldDepth - 1;
@@ -1296,7 +1317,7 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
             {
                 HeightGrid left = ri.floor;
                 for (std::size_t i = 0; i < left.z.size(); ++i) left.z[i] = std::min(top.z[i], left.z[i] + ctx.roughing.stepdown);
-                fi.clearanceParts = widerParts(finish, left.cell, 2.0);
+                fi.clearanceParts = widerParts(finish, left.cell, 2.0, 1.5);
                 fi.clearanceStock = std::move(left);
             }
             fi.floorZ = -ctx.L;

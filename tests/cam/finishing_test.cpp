@@ -5,6 +5,7 @@
 
 #include "fresa/core/error.hpp"
 #include "fresa/core/progress.hpp"
+#include "test_shapes.hpp"
 
 #include <gtest/gtest.h>
 
@@ -236,4 +237,64 @@ TEST(FinishingBands, MalformedClearanceInputIsRefused)
     badPart.clearanceStock = s.input.stockTop;
     badPart.clearanceParts = {{-1.0, 2.75}};
     EXPECT_THROW(runFinishing(badPart, s.params, progress), core::UsageError);
+}
+
+// A tool whose holder clears a tall block only beyond a given distance has a cliff in its
+// height: 7 mm up within a hair. A chord from the top of the cliff down to the next sample
+// leaves the top before the midpoint, and the holder would cut the block's corner there.
+// Every point of every cut must stay at or above the tool's height (fresa verify of the
+// kitten found the shank grazing the stock where the holder clears the kept slab).
+TEST(FinishingChords, NoCutPassesBelowTheToolsHeightAtACliff)
+{
+    core::Mesh m = test::boxMesh({-20, -20, -1}, {20, 20, 0});  // the floor
+    const core::Mesh block = test::boxMesh({-2, -2, 0}, {2, 2, 12});
+    const auto base = static_cast<core::Index>(m.vertexCount());
+    for (const auto& v : block.vertices) m.addVertex(v);
+    for (std::size_t f = 0; f < block.faceCount(); ++f) {
+        const auto idx = block.face(f);
+        m.addTriangle(base + idx[0], base + idx[1], base + idx[2]);
+    }
+    const DropCutter target(m);
+    FinishingInput in;
+    in.target = &target;
+    in.cutter = ballCutter(1.0);
+    in.above = {{flatCutter(6.0), 5.0}};  // a 6 mm "holder" from 5 mm above the tip
+    in.region.x0 = in.region.y0 = -9;
+    in.region.cell = 0.25;
+    in.region.nx = in.region.ny = 73;
+    in.region.on.assign(73u * 73u, 0);
+    for (int j = 0; j < 73; ++j)
+        for (int i = 0; i < 73; ++i) {
+            const double x = -9 + i * 0.25, y = -9 + j * 0.25;
+            // A ring around the block: the holder meets the block on its inner part.
+            in.region.on[static_cast<std::size_t>(j) * 73 + i] = std::max(std::abs(x), std::abs(y)) >= 2.75;
+        }
+    in.clearanceZ = 30;
+    in.floorZ = -1;
+    core::NullProgress progress;
+    std::size_t checked = 0, below = 0;
+    double worst = 0;
+    // Raster angles that cross the cliff (3 mm from the block) at many phases.
+    for (const double angle : {0.0, 17.0, 33.0}) {
+        FinishingParams params;
+        params.rasterAngleDeg = angle;
+        const FinishingResult r = runFinishing(in, params, progress);
+        ASSERT_GT(r.passes, 10);
+        for (std::size_t k = 1; k < r.path.moves.size(); ++k) {
+            if (r.path.moves[k].kind != MoveKind::Cut) continue;
+            const core::Vec3& a = r.path.moves[k - 1].to;
+            const core::Vec3& b = r.path.moves[k].to;
+            const int n = std::max(1, static_cast<int>(std::ceil((b - a).head<2>().norm() / 0.005)));
+            for (int t = 1; t < n; ++t) {
+                const core::Vec3 p = a + (b - a) * (double(t) / n);
+                const double deficit = dropTool(in, p.x(), p.y()) - p.z();
+                ++checked;
+                worst = std::max(worst, deficit);
+                // The chord merge may lift or lower a move by its tolerance (0.002 mm).
+                if (deficit > params.tolerance + 1e-3) ++below;
+            }
+        }
+    }
+    EXPECT_GT(checked, 10000u);
+    EXPECT_EQ(below, 0u) << "deepest " << worst << " mm below the tool's height";
 }

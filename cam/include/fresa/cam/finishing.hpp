@@ -20,8 +20,11 @@
 //
 // Between two samples the cutter moves in a straight line, which would cut the corner of a
 // convex edge between them: a segment whose midpoint's drop-cutter height is above the
-// chord by more than 1e-4 mm is split there, recursively (down to sampleStep / 256). Merged
-// chords never pass below a sample.
+// chord by more than 1e-4 mm is split there, recursively (down to sampleStep / 256). The tool's
+// height has cliffs where a shank or holder starts to clear something, and a chord from the
+// top of one may leave it anywhere: a chord steeper than 45 deg whose midpoint height is
+// far from the mean of its ends is bisected towards the jump and split where it passes
+// below the tool's height. Merged chords never pass below a sample.
 //
 // Passes run zig-zag (every other line reversed): a ball cutter leaves the same surface
 // climbing or conventional, and zig-zag halves the links. Consecutive passes on adjacent
@@ -119,7 +122,9 @@ struct FinishingInput {
     HeightGrid clearanceStock;
     /// The wider parts for the bands: (diameter, height of its bottom above the tip), mm.
     std::vector<std::pair<double, double>> clearanceParts;
-    /// mm, >= 0: material within this of the target counts as finished (see above).
+    /// mm, >= 0: material within this of the target counts as finished (see above). The
+    /// parts' margin is sideways, so on a wall of slope s (the smaller one-sided difference
+    /// of the target's top per axis, between 1 and 3) the height allowed is s times this.
     double finishedTolerance = 0.05;
     double floorZ = -1e9;                ///< mm: no cut below this (e.g. the stock's bottom)
     double wallDepth = 0.5;              ///< mm below GridMask::low a pass may still go
