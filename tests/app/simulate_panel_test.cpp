@@ -117,6 +117,23 @@ std::shared_ptr<const JobOutcome> smallJob()
     return job;
 }
 
+/// The small job with the flutes of its roughing tool cut from 12 to 5 mm in the job's own
+/// tool copies (job.json): next to the walls its levels leave taller than that, the shank
+/// meets material, which the verification must list (48 findings at 0.5 mm). The job
+/// itself keeps every shank and holder clear, so it has no finding of its own to click.
+std::shared_ptr<const JobOutcome> smallJobWithFindings()
+{
+    static const std::shared_ptr<const JobOutcome> job = []() -> std::shared_ptr<const JobOutcome> {
+        if (!smallJob()) return nullptr;
+        auto copy = std::make_shared<JobOutcome>(*smallJob());
+        for (auto& s : copy->job.setups)
+            for (auto& op : s.operations)
+                if (op.name.rfind("roughing", 0) == 0) op.tool.fluteLength = 5.0;
+        return copy;
+    }();
+    return job;
+}
+
 struct PanelEvents {
     int prepared = 0, verified = 0, failed = 0, cancelled = 0;
     QString lastFailure;
@@ -150,7 +167,7 @@ struct Verified {
         layout->addWidget(&panel, 2);
         window->resize(1400, 850);
         view.setScene(ModelView::Scene::Simulate);
-        panel.setJob(smallJob());
+        panel.setJob(smallJobWithFindings());
         EXPECT_TRUE(panel.setValue("resolution", "0.5"));
         EXPECT_TRUE(panel.setValue("mesh-cell", "0.5"));
         EXPECT_EQ(panel.verify(), nullptr);  // still preparing: it starts when the job is read
