@@ -108,7 +108,9 @@ Vec3 rotateX(const Vec3& p, double angle)
     return {p.x(), c * p.y() - s * p.z(), s * p.y() + c * p.z()};
 }
 
-/// Removes [t0, t1] from `list`; returns the removed length (mm).
+/// Removes [t0, t1] from `list`; returns the removed length (mm). Only the first interval
+/// it meets may keep a piece below t0 and only the last one a piece above t1, so the list
+/// changes by at most two pieces in place of the intervals it meets.
 double subtract(IntervalList& list, double t0, double t1, double minPiece)
 {
     const Interval* b = list.begin();
@@ -117,35 +119,47 @@ double subtract(IntervalList& list, double t0, double t1, double minPiece)
     while (first != e && first->hi <= t0) ++first;
     if (first == e || first->lo >= t1) return 0.0;
 
-    thread_local std::vector<Interval> scratch;
-    scratch.clear();
-    scratch.insert(scratch.end(), b, first);
+    std::array<Interval, 2> pieces;
+    int np = 0;
     double removed = 0.0;
     const Interval* it = first;
     for (; it != e && it->lo < t1; ++it) {
         const double lo = it->lo, hi = it->hi;
-        const double cutLo = std::max(lo, t0), cutHi = std::min(hi, t1);
         double kept = 0.0;
         if (lo < t0) {
             const auto top = static_cast<float>(t0);
             if (top - lo >= minPiece) {
-                scratch.push_back({it->lo, top});
+                pieces[static_cast<std::size_t>(np++)] = {it->lo, top};
                 kept += top - lo;
             }
         }
         if (hi > t1) {
             const auto bottom = static_cast<float>(t1);
             if (hi - bottom >= minPiece) {
-                scratch.push_back({bottom, it->hi});
+                pieces[static_cast<std::size_t>(np++)] = {bottom, it->hi};
                 kept += hi - bottom;
             }
         }
         removed += std::max(0.0, (hi - lo) - kept);
-        (void)cutLo;
-        (void)cutHi;
     }
-    scratch.insert(scratch.end(), it, e);
-    list.assign(scratch.data(), static_cast<std::uint32_t>(scratch.size()));
+    const auto before = static_cast<std::size_t>(first - b);
+    const auto after = static_cast<std::size_t>(e - it);
+    const std::size_t n = before + static_cast<std::size_t>(np) + after;
+    // New list: [b, first), the pieces, [it, e). Small lists on the stack.
+    constexpr std::size_t kStack = 32;
+    if (n <= kStack) {
+        std::array<Interval, kStack> out;
+        std::copy(b, first, out.begin());
+        for (int k = 0; k < np; ++k) out[before + static_cast<std::size_t>(k)] = pieces[static_cast<std::size_t>(k)];
+        std::copy(it, e, out.begin() + static_cast<std::ptrdiff_t>(before + static_cast<std::size_t>(np)));
+        list.assign(out.data(), static_cast<std::uint32_t>(n));
+    } else {
+        thread_local std::vector<Interval> scratch;
+        scratch.assign(b, first);
+        scratch.insert(scratch.end(), pieces.begin(), pieces.begin() + np);
+        scratch.insert(scratch.end(), it, e);
+        list.assign(scratch.data(), static_cast<std::uint32_t>(scratch.size()));
+    }
     return removed;
 }
 
@@ -271,60 +285,6 @@ Span rayCapsule(const Vec3& o, int d, const Capsule& cap)
     return span;
 }
 
-/// The t where |P + t D - s W| <= r for some s in [0, 1] (any 3-D vectors, mm): the line
-/// P + t D against the capsule of radius r around the segment [0, W]. The capsule is
-/// convex, so the answer is one interval: the hull of the two end spheres' and the
-/// side's intervals, each a quadratic root pair. D = 0 gives all t or none.
-Span lineCapsule(const Vec3& P, const Vec3& D, const Vec3& W, double r)
-{
-    Span span;
-    constexpr double inf = std::numeric_limits<double>::infinity();
-    const double r2 = r * r, dd = D.squaredNorm();
-    auto sphere = [&](const Vec3& m) {  // |m + t D|^2 <= r^2
-        const double b = m.dot(D), c = m.squaredNorm() - r2;
-        if (dd < 1e-30) {
-            if (c <= 0) span.add(-inf, inf);
-            return;
-        }
-        const double disc = b * b - dd * c;
-        if (disc < 0) return;
-        const double q = std::sqrt(disc);
-        span.add((-b - q) / dd, (-b + q) / dd);
-    };
-    sphere(P);
-    const Vec3 PW = P - W;
-    sphere(PW);
-    const double ww = W.squaredNorm();
-    if (ww < 1e-18) return span;
-    const double pw = P.dot(W), dw = D.dot(W);
-    const Vec3 mP = P - (pw / ww) * W, uP = D - (dw / ww) * W;
-    const double A = uP.squaredNorm(), B = mP.dot(uP), C = mP.squaredNorm() - r2;
-    double ta, tb;
-    if (A < 1e-14 * std::max(dd, 1e-30)) {
-        if (C > 0) return span;
-        ta = -inf;
-        tb = inf;
-    } else {
-        const double disc = B * B - A * C;
-        if (disc < 0) return span;
-        const double q = std::sqrt(disc);
-        ta = (-B - q) / A;
-        tb = (-B + q) / A;
-    }
-    // The side part: the foot of the perpendicular s(t) = (pw + t dw) / ww in [0, 1].
-    if (std::abs(dw) < 1e-15 * std::sqrt(ww * std::max(dd, 1e-30))) {
-        const double sp = pw / ww;
-        if (sp < 0 || sp > 1) return span;
-    } else {
-        double s0 = -pw / dw, s1 = (ww - pw) / dw;
-        if (s0 > s1) std::swap(s0, s1);
-        ta = std::max(ta, s0);
-        tb = std::min(tb, s1);
-    }
-    if (ta <= tb) span.add(ta, tb);
-    return span;
-}
-
 /// Half-plane k0 + k1 t + k2 s >= 0 in the (t, s) plane.
 struct HalfPlane {
     double k0, k1, k2;
@@ -368,152 +328,305 @@ void clip(Poly& poly, const HalfPlane& h)
 
 double r2_bound(double r, double height) { return r * r + 0.25 * height * height; }
 
-/// Ray interval of a swept cylinder, clipped to t in [tLo, tHi]. The inside is the
-/// projection on t of the convex region {(t, s) : s in [0, 1], axial and radial
-/// constraints of o + t e_d - s motion}. Its extremes in t lie at a vertex of the linear
-/// constraints' polygon inside the radial ellipse, where an edge crosses the ellipse, or at
-/// the ellipse's own t-extremes inside the polygon. When the ellipse degenerates (the ray
-/// or the motion parallel to the axis, or both parallel in the axis' normal plane) the
-/// radial constraint is a strip of two more half-planes.
-Span raySweptCylinder(const Vec3& o, int d, const SweptCylinder& c, double tLo, double tHi)
-{
-    Span span;
-    const Vec3& a = c.axis;
-    const Vec3 e = o - c.base;
-    const double ea = e.dot(a), ua = a[d], da = c.motion.dot(a);
-    auto perp = [&](const Vec3& v) { return Vec3(v - v.dot(a) * a); };
-    Vec3 u = Vec3::Zero();
-    u[d] = 1.0;
-    const Vec3 E = perp(e), F = perp(u), G = perp(c.motion);
-    const double r2 = c.r * c.r;
+/// A swept cylinder seen from the rays of one grid d (o + t e_d, o[d] = 0): everything
+/// that does not depend on the ray is computed once per primitive and grid (a cut visits
+/// hundreds to thousands of rays per primitive), with the same arithmetic as a per-ray
+/// evaluation, so the intervals are the same to the bit.
+///
+/// span() is the ray interval, clipped to t in [tLo, tHi]. The inside is the projection on
+/// t of the convex region {(t, s) : s in [0, 1], axial and radial constraints of
+/// o + t e_d - s motion}. Its extremes in t lie at a vertex of the linear constraints'
+/// polygon inside the radial ellipse, where an edge crosses the ellipse, or at the
+/// ellipse's own t-extremes inside the polygon. When the ellipse degenerates (the ray or
+/// the motion parallel to the axis, or both parallel in the axis' normal plane) the radial
+/// constraint is a strip of two more half-planes. Two common cases have closed forms:
+/// the ray along the axis with the motion across it (z-level moves seen by the grid of
+/// the tool axis), and any ray with the motion across the axis (every level move, every
+/// fixed-A move of a side setup: a line against a capsule in the axis' normal plane).
+struct RayCylinder {
+    enum class Kind { AlongAxis, AcrossMotion, General };
+    SweptCylinder c;
+    int d = 0;
+    Kind kind = Kind::General;
+    double ua = 0, da = 0, r2 = 0;
+    Vec3 F = Vec3::Zero(), G = Vec3::Zero();
+    // Cheap rejection: the sweep lies within r_b = sqrt(r^2 + (height/2)^2) of the
+    // segment c0 + s motion traced by the cylinder's centre.
+    Vec3 c0 = Vec3::Zero();
+    double rb2 = 0, wd = 0, invDen = 1;
+    bool useDen = false;
+    bool unitUa = false, unitDd = false;  // divisions by exactly +-1 skipped (same bits)
+    // AlongAxis: |G|^2. AcrossMotion: the line-capsule invariants (D = F, W = G).
+    double gg = 0;
+    double lcDd = 0, lcWw = 0, lcDw = 0, lcA = 0;
+    Vec3 lcUP = Vec3::Zero();
+    bool lcFlatA = false, lcFlatDw = false;
+    // General.
+    double fg = 0, phi = 0, gamma = 0, qaE = 0;
+    bool degenerate = false, nZero = false;
+    Vec3 n = Vec3::Zero(), F2 = Vec3::Zero();
 
-    // Cheap rejection first: the sweep lies within r_b = sqrt(r^2 + (height/2)^2) of the
-    // segment traced by the cylinder's centre.
+    RayCylinder() = default;
+    RayCylinder(const SweptCylinder& cyl, int grid) : c(cyl), d(grid)
     {
-        const Vec3 c0 = c.base + 0.5 * c.height * a;
-        const double rb2 = r2_bound(c.r, c.height);
-        const Vec3 w = c.motion, m = o - c0;
-        // Closest approach of the ray o + t e_d (t free) and the segment c0 + s w (s in [0, 1]).
-        const double ww = w.squaredNorm(), wd = w[d], mw = m.dot(w), md = m[d];
-        double sBest = 0.0;
+        const Vec3& a = c.axis;
+        ua = a[d];
+        da = c.motion.dot(a);
+        auto perp = [&](const Vec3& v) { return Vec3(v - v.dot(a) * a); };
+        Vec3 u = Vec3::Zero();
+        u[d] = 1.0;
+        F = perp(u);
+        G = perp(c.motion);
+        r2 = c.r * c.r;
+        c0 = c.base + 0.5 * c.height * a;
+        rb2 = r2_bound(c.r, c.height);
+        const Vec3& w = c.motion;
+        const double ww = w.squaredNorm();
+        wd = w[d];
         const double den = ww - wd * wd;
-        if (den > 1e-12 * std::max(ww, 1.0)) sBest = std::clamp((mw - wd * md) / den, 0.0, 1.0);
-        const Vec3 q = m - sBest * w;  // from the segment point to the ray origin
-        const double dist2 = q.squaredNorm() - q[d] * q[d];
-        if (dist2 > rb2) return span;
+        useDen = den > 1e-12 * std::max(ww, 1.0);
+        // The rejection only compares with a bound far outside the sweep: a reciprocal
+        // (an ulp off the quotient) decides the same.
+        if (useDen) invDen = 1.0 / den;
+        unitUa = ua == 1.0 || ua == -1.0;
+        const bool across = std::abs(da) <= 1e-12 * (c.motion.norm() + 1.0);
+        if (std::abs(ua) > 1.0 - 1e-12 && across) {
+            kind = Kind::AlongAxis;
+            gg = G.squaredNorm();
+        } else if (across) {
+            kind = Kind::AcrossMotion;
+            lcDd = F.squaredNorm();
+            unitDd = lcDd == 1.0;
+            lcWw = G.squaredNorm();
+            lcDw = F.dot(G);
+            if (lcWw >= 1e-18) {
+                lcUP = F - (lcDw / lcWw) * G;
+                lcA = lcUP.squaredNorm();
+                lcFlatA = lcA < 1e-14 * std::max(lcDd, 1e-30);
+                lcFlatDw = std::abs(lcDw) < 1e-15 * std::sqrt(lcWw * std::max(lcDd, 1e-30));
+            }
+        } else {
+            kind = Kind::General;
+            const double ff = F.squaredNorm();
+            fg = F.dot(G);
+            gg = G.squaredNorm();
+            const double det = ff * gg - fg * fg;
+            constexpr double tiny = 1e-18;
+            degenerate = ff < tiny || gg < tiny || det <= 1e-10 * ff * gg;
+            if (degenerate) {
+                if (ff >= gg && ff >= tiny) n = F / std::sqrt(ff);
+                else if (gg >= tiny) n = G / std::sqrt(gg);
+                else nZero = true;
+                if (!nZero) {
+                    phi = F.dot(n);
+                    gamma = G.dot(n);
+                }
+            } else {
+                F2 = F - (fg / gg) * G;
+                qaE = F2.squaredNorm();
+            }
+        }
     }
-    // Fast exact case: the ray runs along the axis and the motion is across it (z-level
-    // moves seen by the grid of the tool axis, in axis-aligned setups): the radial
-    // condition does not depend on t, the axial one not on s.
-    if (std::abs(ua) > 1.0 - 1e-12 && std::abs(da) <= 1e-12 * (c.motion.norm() + 1.0)) {
-        const double gg = G.squaredNorm();
-        const double sStar = gg > 0 ? std::clamp(E.dot(G) / gg, 0.0, 1.0) : 0.0;
-        if ((E - sStar * G).squaredNorm() > r2) return span;
-        double t0 = -ea / ua, t1 = (c.height - ea) / ua;
-        if (t0 > t1) std::swap(t0, t1);
-        t0 = std::max(t0, tLo);
-        t1 = std::min(t1, tHi);
-        if (t0 <= t1) span.add(t0, t1);
+
+    /// The t where |P + t F - s G| <= r for some s in [0, 1]: the line P + t F against the
+    /// capsule of radius r around the segment [0, G]. The capsule is convex, so the answer
+    /// is one interval: the hull of the two end spheres' and the side's intervals, each a
+    /// quadratic root pair. F = 0 gives all t or none.
+    Span lineCapsule(const Vec3& P) const
+    {
+        Span span;
+        constexpr double inf = std::numeric_limits<double>::infinity();
+        const Vec3& D = F;
+        const Vec3& W = G;
+        const double dd = lcDd;
+        auto sphere = [&](const Vec3& m) {
+            const double b = m.dot(D), cc = m.squaredNorm() - r2;
+            if (dd < 1e-30) {
+                if (cc <= 0) span.add(-inf, inf);
+                return;
+            }
+            const double disc = b * b - dd * cc;
+            if (disc < 0) return;
+            const double q = std::sqrt(disc);
+            if (unitDd) span.add(-b - q, -b + q);
+            else span.add((-b - q) / dd, (-b + q) / dd);
+        };
+        sphere(P);
+        const Vec3 PW = P - W;
+        sphere(PW);
+        const double ww = lcWw;
+        if (ww < 1e-18) return span;
+        const double pw = P.dot(W), dw = lcDw;
+        const Vec3 mP = P - (pw / ww) * W;
+        const Vec3& uP = lcUP;
+        const double A = lcA, B = mP.dot(uP), C = mP.squaredNorm() - r2;
+        double ta, tb;
+        if (lcFlatA) {
+            if (C > 0) return span;
+            ta = -inf;
+            tb = inf;
+        } else {
+            const double disc = B * B - A * C;
+            if (disc < 0) return span;
+            const double q = std::sqrt(disc);
+            ta = (-B - q) / A;
+            tb = (-B + q) / A;
+        }
+        if (lcFlatDw) {
+            const double sp = pw / ww;
+            if (sp < 0 || sp > 1) return span;
+        } else {
+            double s0 = -pw / dw, s1 = (ww - pw) / dw;
+            if (s0 > s1) std::swap(s0, s1);
+            ta = std::max(ta, s0);
+            tb = std::min(tb, s1);
+        }
+        if (ta <= tb) span.add(ta, tb);
         return span;
     }
-    // Motion across the axis (every level move, every fixed-A move of a side setup):
-    // the axial condition 0 <= e.a + t u_a <= height does not depend on s, and the radial
-    // one |E + t F - s G| <= r is a line against a capsule in the axis' normal plane.
-    if (std::abs(da) <= 1e-12 * (c.motion.norm() + 1.0)) {
-        double t0 = tLo, t1 = tHi;
-        if (std::abs(ua) > 1e-15) {
-            double a0 = -ea / ua, a1 = (c.height - ea) / ua;
-            if (a0 > a1) std::swap(a0, a1);
-            t0 = std::max(t0, a0);
-            t1 = std::min(t1, a1);
-        } else if (ea < 0 || ea > c.height) {
+
+    /// The exact interval along the ray through o (o[d] = 0), clipped to [tLo, tHi].
+    Span span(const Vec3& o, double tLo, double tHi) const
+    {
+        Span span;
+        const Vec3& a = c.axis;
+        {
+            const Vec3& w = c.motion;
+            const Vec3 m = o - c0;
+            const double mw = m.dot(w), md = m[d];
+            double sBest = 0.0;
+            if (useDen) sBest = std::clamp((mw - wd * md) * invDen, 0.0, 1.0);
+            const Vec3 q = m - sBest * w;  // from the segment point to the ray origin
+            const double dist2 = q.squaredNorm() - q[d] * q[d];
+            if (dist2 > rb2) return span;
+        }
+        const Vec3 e = o - c.base;
+        const double ea = e.dot(a);
+        const Vec3 E = e - e.dot(a) * a;
+        if (kind == Kind::AlongAxis) {
+            // The radial condition does not depend on t, the axial one not on s.
+            const double sStar = gg > 0 ? std::clamp(E.dot(G) / gg, 0.0, 1.0) : 0.0;
+            if ((E - sStar * G).squaredNorm() > r2) return span;
+            double t0 = unitUa ? -ea * ua : -ea / ua, t1 = unitUa ? (c.height - ea) * ua : (c.height - ea) / ua;
+            if (t0 > t1) std::swap(t0, t1);
+            t0 = std::max(t0, tLo);
+            t1 = std::min(t1, tHi);
+            if (t0 <= t1) span.add(t0, t1);
             return span;
         }
-        if (t0 > t1) return span;
-        const Span rad = lineCapsule(E, F, G, c.r);
-        t0 = std::max(t0, rad.lo);
-        t1 = std::min(t1, rad.hi);
-        if (t0 <= t1) span.add(t0, t1);
+        if (kind == Kind::AcrossMotion) {
+            // The axial condition 0 <= e.a + t u_a <= height does not depend on s.
+            double t0 = tLo, t1 = tHi;
+            if (std::abs(ua) > 1e-15) {
+                double a0 = -ea / ua, a1 = (c.height - ea) / ua;
+                if (a0 > a1) std::swap(a0, a1);
+                t0 = std::max(t0, a0);
+                t1 = std::min(t1, a1);
+            } else if (ea < 0 || ea > c.height) {
+                return span;
+            }
+            if (t0 > t1) return span;
+            const Span rad = lineCapsule(E);
+            t0 = std::max(t0, rad.lo);
+            t1 = std::min(t1, rad.hi);
+            if (t0 <= t1) span.add(t0, t1);
+            return span;
+        }
+        Poly poly;
+        poly.v[0] = {tLo, 0.0};
+        poly.v[1] = {tHi, 0.0};
+        poly.v[2] = {tHi, 1.0};
+        poly.v[3] = {tLo, 1.0};
+        poly.n = 4;
+        std::array<HalfPlane, 8> planes;
+        int nPlanes = 0;
+        planes[nPlanes++] = {0.0, 0.0, 1.0};
+        planes[nPlanes++] = {1.0, 0.0, -1.0};
+        planes[nPlanes++] = {-tLo, 1.0, 0.0};
+        planes[nPlanes++] = {tHi, -1.0, 0.0};
+        planes[nPlanes++] = {ea, ua, -da};
+        planes[nPlanes++] = {c.height - ea, -ua, da};
+        auto inPolygon = [&](double t, double s) {
+            for (int i = 0; i < nPlanes; ++i) {
+                const HalfPlane& h = planes[i];
+                const double scale = std::abs(h.k0) + std::abs(h.k1 * t) + std::abs(h.k2 * s) + 1.0;
+                if (h.eval(t, s) < -1e-12 * scale) return false;
+            }
+            return true;
+        };
+        // The ellipse's t-extremes (non-degenerate case): dQ/ds = 0 gives
+        // s = (G.E + t fg) / gg. The region lies inside the ellipse, so an empty ellipse
+        // means no interval, and when both extremes lie in the polygon they are the
+        // interval (the vertices and edge crossings lie between them).
+        double ge = 0, ext[2] = {0, 0}, extS[2] = {0, 0};
+        bool extIn[2] = {false, false};
+        if (!degenerate) {
+            ge = G.dot(E);
+            const Vec3 E2 = E - (ge / gg) * G;
+            const double qa = qaE, qb = E2.dot(F2), qc = E2.squaredNorm() - r2;
+            const double disc = qb * qb - qa * qc;
+            if (qa > 1e-30) {
+                if (disc < 0) return span;
+                const double sq = std::sqrt(disc);
+                ext[0] = (-qb - sq) / qa;
+                ext[1] = (-qb + sq) / qa;
+                for (int k = 0; k < 2; ++k) {
+                    extS[k] = (ge + ext[k] * fg) / gg;
+                    extIn[k] = inPolygon(ext[k], extS[k]);
+                }
+                if (extIn[0] && extIn[1]) {
+                    span.add(ext[0], ext[0]);
+                    span.add(ext[1], ext[1]);
+                    return span;
+                }
+            }
+        }
+        clip(poly, planes[4]);
+        clip(poly, planes[5]);
+        if (poly.empty()) return span;
+
+        if (degenerate) {
+            // Degenerate radial constraint: |E + (phi t - gamma s) n|^2 <= r^2 along one n.
+            if (nZero) {
+                if (E.squaredNorm() > r2) return span;
+            } else {
+                const double eN = E.dot(n);
+                const double ePerp2 = E.squaredNorm() - eN * eN;
+                if (ePerp2 > r2) return span;
+                const double w = std::sqrt(r2 - ePerp2);
+                clip(poly, {eN + w, phi, -gamma});
+                clip(poly, {w - eN, -phi, gamma});
+            }
+            for (const Pt& p : poly) span.add(p.t, p.t);
+            return span;
+        }
+
+        const std::size_t np = poly.size();
+        for (std::size_t i = 0; i < np; ++i) {
+            const Pt& p0 = poly[i];
+            const Pt& p1 = poly[(i + 1) % np];
+            const Vec3 v0 = E + p0.t * F - p0.s * G;
+            if (v0.squaredNorm() <= r2) span.add(p0.t, p0.t);
+            const Vec3 v1 = (p1.t - p0.t) * F - (p1.s - p0.s) * G;
+            const double qa = v1.squaredNorm(), qb = v0.dot(v1), qc = v0.squaredNorm() - r2;
+            if (qa < 1e-30) continue;
+            const double disc = qb * qb - qa * qc;
+            if (disc < 0) continue;
+            const double sq = std::sqrt(disc);
+            for (double lambda : {(-qb - sq) / qa, (-qb + sq) / qa})
+                if (lambda >= 0 && lambda <= 1) span.add(p0.t + lambda * (p1.t - p0.t), p0.t + lambda * (p1.t - p0.t));
+        }
+        // The ellipse's t-extremes inside the polygon.
+        for (int k = 0; k < 2; ++k)
+            if (extIn[k]) span.add(ext[k], ext[k]);
         return span;
     }
-    Poly poly;
-    poly.v[0] = {tLo, 0.0};
-    poly.v[1] = {tHi, 0.0};
-    poly.v[2] = {tHi, 1.0};
-    poly.v[3] = {tLo, 1.0};
-    poly.n = 4;
-    std::array<HalfPlane, 8> planes;
-    int nPlanes = 0;
-    planes[nPlanes++] = {0.0, 0.0, 1.0};
-    planes[nPlanes++] = {1.0, 0.0, -1.0};
-    planes[nPlanes++] = {-tLo, 1.0, 0.0};
-    planes[nPlanes++] = {tHi, -1.0, 0.0};
-    planes[nPlanes++] = {ea, ua, -da};
-    planes[nPlanes++] = {c.height - ea, -ua, da};
-    clip(poly, planes[4]);
-    clip(poly, planes[5]);
-    if (poly.empty()) return span;
+};
 
-    const double ff = F.squaredNorm(), fg = F.dot(G), gg = G.squaredNorm();
-    const double det = ff * gg - fg * fg;
-    constexpr double tiny = 1e-18;
-    if (ff < tiny || gg < tiny || det <= 1e-10 * ff * gg) {
-        // Degenerate radial constraint: |E + (phi t - gamma s) n|^2 <= r^2 along one n.
-        Vec3 n;
-        if (ff >= gg && ff >= tiny) n = F / std::sqrt(ff);
-        else if (gg >= tiny) n = G / std::sqrt(gg);
-        else {
-            if (E.squaredNorm() > r2) return span;
-            n = Vec3::Zero();
-        }
-        if (n.squaredNorm() > 0) {
-            const double phi = F.dot(n), gamma = G.dot(n), eN = E.dot(n);
-            const double ePerp2 = E.squaredNorm() - eN * eN;
-            if (ePerp2 > r2) return span;
-            const double w = std::sqrt(r2 - ePerp2);
-            clip(poly, {eN + w, phi, -gamma});
-            clip(poly, {w - eN, -phi, gamma});
-        }
-        for (const Pt& p : poly) span.add(p.t, p.t);
-        return span;
-    }
-
-    auto inPolygon = [&](double t, double s) {
-        for (int i = 0; i < nPlanes; ++i) {
-            const HalfPlane& h = planes[i];
-            const double scale = std::abs(h.k0) + std::abs(h.k1 * t) + std::abs(h.k2 * s) + 1.0;
-            if (h.eval(t, s) < -1e-12 * scale) return false;
-        }
-        return true;
-    };
-    const std::size_t n = poly.size();
-    for (std::size_t i = 0; i < n; ++i) {
-        const Pt& p0 = poly[i];
-        const Pt& p1 = poly[(i + 1) % n];
-        const Vec3 v0 = E + p0.t * F - p0.s * G;
-        if (v0.squaredNorm() <= r2) span.add(p0.t, p0.t);
-        const Vec3 v1 = (p1.t - p0.t) * F - (p1.s - p0.s) * G;
-        const double qa = v1.squaredNorm(), qb = v0.dot(v1), qc = v0.squaredNorm() - r2;
-        if (qa < 1e-30) continue;
-        const double disc = qb * qb - qa * qc;
-        if (disc < 0) continue;
-        const double sq = std::sqrt(disc);
-        for (double lambda : {(-qb - sq) / qa, (-qb + sq) / qa})
-            if (lambda >= 0 && lambda <= 1) span.add(p0.t + lambda * (p1.t - p0.t), p0.t + lambda * (p1.t - p0.t));
-    }
-    // The ellipse's t-extremes: dQ/ds = 0 gives s = (G.E + t fg) / gg.
-    const double ge = G.dot(E);
-    const Vec3 E2 = E - (ge / gg) * G, F2 = F - (fg / gg) * G;
-    const double qa = F2.squaredNorm(), qb = E2.dot(F2), qc = E2.squaredNorm() - r2;
-    const double disc = qb * qb - qa * qc;
-    if (qa > 1e-30 && disc >= 0) {
-        const double sq = std::sqrt(disc);
-        for (double t : {(-qb - sq) / qa, (-qb + sq) / qa}) {
-            const double s = (ge + t * fg) / gg;
-            if (inPolygon(t, s)) span.add(t, t);
-        }
-    }
-    return span;
+/// Ray interval of a swept cylinder, clipped to t in [tLo, tHi] (RayCylinder::span()).
+Span raySweptCylinder(const Vec3& o, int d, const SweptCylinder& c, double tLo, double tHi)
+{
+    return RayCylinder(c, d).span(o, tLo, tHi);
 }
 
 core::BoundingBox capsuleBox(const Capsule& c)
@@ -586,7 +699,7 @@ struct Step {
 /// across the tool axis at the tip (flat end, bull bottom) is swept with the mid-step
 /// axis, so at a step's ends its rim is off by lever sin(dtheta / 2) along the axis: the
 /// steps also keep lever dtheta / 2 <= tolerance / 4. Long linear steps are split too (at
-/// `maxStep` mm) so that bounding boxes stay tight.
+/// `maxStep` mm, > 0, infinity for none) so that bounding boxes stay tight.
 std::vector<Step> splitMove(const gcode::Vec4& from, const gcode::Vec4& to, double reach, double tolerance,
                             double maxStep, const StepFrame& frame = {}, double lever = 0.0)
 {
@@ -1088,8 +1201,11 @@ struct DexelAccess {
     {
         const core::BoundingBox box = boxOf(p);
         const double minPiece = kSliverFraction * s.h_;
+        // Set up on the first ray that reaches them (most (primitive, grid, class) parts
+        // of small finishing moves meet no material at all).
         CylinderBound bound;
-        if (!p.capsule) bound = CylinderBound(p.cyl, grid);
+        RayCylinder exact;
+        bool ready = p.capsule;
         return forRaysInBox(s, box, [&](int d, std::size_t ray, const Vec3& o, double tLo, double tHi) {
             IntervalList& list = s.rays_[d][ray];
             // Rays whose material does not reach into the primitive's box range along
@@ -1098,10 +1214,15 @@ struct DexelAccess {
             // Nor those whose material misses a cheap superset of the exact interval
             // (subtract() would leave them untouched: the result is the same).
             if (!p.capsule) {
+                if (!ready) {
+                    bound = CylinderBound(p.cyl, grid);
+                    exact = RayCylinder(p.cyl, grid);
+                    ready = true;
+                }
                 const auto [lo, hi] = bound.range(o, tLo, tHi);
                 if (!(lo <= hi) || !meets(list, std::max(lo, tLo), std::min(hi, tHi))) return 0.0;
             }
-            const Span sp = interval(d, o, p, tLo, tHi);
+            const Span sp = p.capsule ? interval(d, o, p, tLo, tHi) : exact.span(o, tLo, tHi);
             if (sp.empty()) return 0.0;
             return subtract(list, sp.lo, sp.hi, minPiece);
         }, /*parallel=*/rowClass < 0, /*stride=*/1, &p, &s, grid, rowClass, rowSums, classes);
@@ -1397,8 +1518,13 @@ void DexelAccess::prepareCut(const DexelStock& s, const SimCutter& cutter, const
     const double lever = cutter.shape == CutterShape::Flat   ? R
                          : cutter.shape == CutterShape::Bull ? std::max(0.0, R - cutter.cornerRadius)
                                                              : 0.0;
-    const auto steps =
-        splitMove(from, to, reach, chordTolerance, std::max(2 * cutter.diameter, 8 * s.h_), frame, lever);
+    // Without A motion a move is one straight sweep, exact per ray in one step: the
+    // footprint rows keep its rays to the sweep's own, so long steps waste nothing, while
+    // cutting them into pieces would make the rays along the move (and the overlaps of
+    // the pieces) compute the same interval once per piece.
+    const bool rotates = !frame.toStock && from.a != to.a;
+    const double maxStep = rotates ? std::max(2 * cutter.diameter, 8 * s.h_) : std::numeric_limits<double>::infinity();
+    const auto steps = splitMove(from, to, reach, chordTolerance, maxStep, frame, lever);
     const double scallop = std::min(chordTolerance, s.h_ / 4);
     const std::size_t first = prims.size();
     for (const Step& st : steps) flutePrimitives(cutter, st, chordTolerance, scallop, prims);
@@ -1429,7 +1555,11 @@ DexelAccess::PreparedContact DexelAccess::prepareContact(const DexelStock& s, co
         return pc;
     if (frame.toStock && std::min(from.z, to.z) + base >= workTop(s, frame)) return pc;
     const double h = s.h_;
-    const auto steps = splitMove(from, to, base + shankLength + Rs, h, std::max(2 * cutter.shankDiameter, 8 * h), frame);
+    // As in prepareCut(): a move without A motion is one exact step.
+    const bool rotates = !frame.toStock && from.a != to.a;
+    const double maxStep =
+        rotates ? std::max(2 * cutter.shankDiameter, 8 * h) : std::numeric_limits<double>::infinity();
+    const auto steps = splitMove(from, to, base + shankLength + Rs, h, maxStep, frame);
     pc.active = true;
     pc.primBegin = prims.size();
     for (const Step& st : steps) {
@@ -1451,17 +1581,24 @@ void DexelAccess::contactPart(const DexelStock& s, const Primitive* prims, std::
     hits.clear();
     for (std::size_t k = 0; k < count; ++k) {
         const Primitive& p = prims[k];
-        const CylinderBound bound(p.cyl, d);
+        CylinderBound bound;
+        RayCylinder exact;
+        bool ready = false;  // set up on the first ray that reaches them, as in cutPrimitive()
         forRaysInBox(
             s, sweptCylinderBox(p.cyl),
             [&](int dd, std::size_t ray, const Vec3& o, double tLo, double tHi) {
                 const IntervalList& list = s.rays_[dd][ray];
                 if (!meets(list, tLo, tHi)) return 0.0;
+                if (!ready) {
+                    bound = CylinderBound(p.cyl, d);
+                    exact = RayCylinder(p.cyl, d);
+                    ready = true;
+                }
                 // A span whose cheap superset misses the material adds nothing to the
                 // union's overlap with it (the overlap's terms stay the same): skip it.
                 const auto [lo, hi] = bound.range(o, tLo, tHi);
                 if (!(lo <= hi) || !meets(list, std::max(lo, tLo), std::min(hi, tHi))) return 0.0;
-                const Span sp = interval(dd, o, p, tLo, tHi);
+                const Span sp = exact.span(o, tLo, tHi);
                 if (!sp.empty()) hits.emplace_back(ray, sp);
                 return 0.0;
             },

@@ -269,6 +269,47 @@ TEST_P(DexelSweepShapes, RemovedVolumesAddUpToTheVolumeDrop)
     EXPECT_NEAR(removed, before - s.volume(), 1e-8 * before);
 }
 
+// A move without A motion is swept in one exact step whatever its length: a long level
+// move (the radial constraint a line against a capsule) and a long ramp (the general
+// polygon-ellipse interval) must leave the same material as the same moves cut in eight
+// pieces (each its own exact sweep; their union is the same set).
+TEST_P(DexelSweepShapes, LongStraightMovesMatchTheirPieces)
+{
+    const SimCutter c = cutterOf(GetParam());
+    const std::vector<Move> moves = {
+        {{1.0, -3.0, 4.6, 30.0}, {19.0, 2.5, 4.6, 30.0}},    // level, diagonal
+        {{2.0, -3.0, 5.5, -50.0}, {18.0, 2.0, 3.5, -50.0}},  // ramp
+        {{17.0, 3.0, 5.2, 100.0}, {3.0, 2.9, 4.9, 100.0}},   // nearly along X, slightly down
+    };
+    DexelStock whole = DexelStock::cylinder(12, 20, 0.1), pieces = whole;
+    for (const Move& m : moves) {
+        EXPECT_GT(whole.cut(c, m.from, m.to, 0.005), 1.0);
+        constexpr int kPieces = 8;
+        for (int k = 0; k < kPieces; ++k) {
+            auto at = [&](double t) {
+                return gcode::Vec4{m.from.x + t * (m.to.x - m.from.x), m.from.y + t * (m.to.y - m.from.y),
+                                   m.from.z + t * (m.to.z - m.from.z), m.from.a};
+            };
+            pieces.cut(c, at(static_cast<double>(k) / kPieces), at(static_cast<double>(k + 1) / kPieces), 0.005);
+        }
+    }
+    EXPECT_NEAR(whole.volume(), pieces.volume(), 1e-6 * whole.volume());
+    const auto n = whole.gridSize();
+    int changed = 0;
+    for (int d = 0; d < 3; ++d)
+        for (int i2 = 0; i2 < n[(d + 2) % 3]; ++i2)
+            for (int i1 = 0; i1 < n[(d + 1) % 3]; ++i1) {
+                const auto a = whole.rayIntervals(d, i1, i2), b = pieces.rayIntervals(d, i1, i2);
+                ASSERT_EQ(a.size(), b.size()) << d << " " << i1 << " " << i2;
+                changed += a.size() != 1 ? 1 : 0;
+                for (std::size_t k = 0; k < a.size(); ++k) {
+                    ASSERT_NEAR(a[k].lo, b[k].lo, 1e-4) << d << " " << i1 << " " << i2;
+                    ASSERT_NEAR(a[k].hi, b[k].hi, 1e-4) << d << " " << i1 << " " << i2;
+                }
+            }
+    EXPECT_GT(changed, 500);  // the moves split many rays
+}
+
 INSTANTIATE_TEST_SUITE_P(Shapes, DexelSweepShapes,
                          ::testing::Values(CutterShape::Flat, CutterShape::Ball, CutterShape::Bull));
 

@@ -99,7 +99,8 @@ public:
     /// the helical sweep; a ball's cylinder meets the sphere where both are vertical (its
     /// rim's tilt is second order), its slices' tilt stays within chordTolerance/2. Not
     /// bounded: the flute top plane (radius x angle/2; the shank check covers it).
-    /// Without A motion the sweep is exact per ray.
+    /// Without A motion the sweep is exact per ray, and the move is one step whatever its
+    /// length (the sweep of a segment is one primitive per slice).
     /// Returns the removed volume, mm^3 (interval length removed x cell area, averaged
     /// over the three grids). Throws core::UsageError for a bad cutter or tolerance.
     /// Cost: only the rays under each primitive's footprint are visited (per row, not the
