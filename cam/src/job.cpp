@@ -774,23 +774,21 @@ Job runJob(const JobPlan& plan, const JobParams& params, const machine::MachineP
     // chuck and the tail-stock hold it), and the material over the top and bottom regions
     // between them (each region's faces extruded along the axis to the model's end): the
     // ends are milled after unclamping and hold the part meanwhile (seed A.3.2, Fig. A.3a).
-    core::Mesh keepSides = ctx.stockModel;
-    addCylinder(keepSides, -1.0, xMinModel, slabRadius, 96);
-    addCylinder(keepSides, xMaxModel, ctx.L + 1.0, slabRadius, 96);
-    addPrism(keepSides, ctx.stockModel, plan.faceChart, plan.charts, JobPlan::ChartInfo::Kind::Bottom, xMinModel);
-    addPrism(keepSides, ctx.stockModel, plan.faceChart, plan.charts, JobPlan::ChartInfo::Kind::Top, xMaxModel);
+    // `slabGrow` mm more of each slab towards the model.
+    auto keepOut = [&](double slabGrow) {
+        core::Mesh m = ctx.stockModel;
+        addCylinder(m, -1.0, xMinModel + slabGrow, slabRadius, 96);
+        addCylinder(m, xMaxModel - slabGrow, ctx.L + 1.0, slabRadius, 96);
+        addPrism(m, ctx.stockModel, plan.faceChart, plan.charts, JobPlan::ChartInfo::Kind::Bottom, xMinModel);
+        addPrism(m, ctx.stockModel, plan.faceChart, plan.charts, JobPlan::ChartInfo::Kind::Top, xMaxModel);
+        return m;
+    };
+    core::Mesh keepSides = keepOut(0.0);
     // The finishing's keep-out: the roughing leaves its radial allowance on the slabs' faces
     // too (its floor holds the allowance off them), and the sides never remove it: the
     // finishing tool, its shank and holder must keep off the slabs as they are, the
-    // allowance further in.
-    core::Mesh keepFinish = ctx.stockModel;
-    {
-        const double grow = params.radialAllowance + params.gridCell;
-        addCylinder(keepFinish, -1.0, xMinModel + grow, slabRadius, 96);
-        addCylinder(keepFinish, xMaxModel - grow, ctx.L + 1.0, slabRadius, 96);
-        addPrism(keepFinish, ctx.stockModel, plan.faceChart, plan.charts, JobPlan::ChartInfo::Kind::Bottom, xMinModel);
-        addPrism(keepFinish, ctx.stockModel, plan.faceChart, plan.charts, JobPlan::ChartInfo::Kind::Top, xMaxModel);
-    }
+    // allowance (and a cell) further in.
+    const core::Mesh keepFinish = keepOut(params.radialAllowance + params.gridCell);
 
     // Grids (work frame). Sides: x over the stock, y across it; ends: the end face.
     const double cell = params.gridCell;
