@@ -964,6 +964,31 @@ struct CylinderBound {
     }
 };
 
+/// A swept cylinder's exact ray interval (RayCylinder) and its cheap superset
+/// (CylinderBound) for one grid, set up on the first ray whose material reaches the
+/// primitive's box (most primitives of small finishing moves meet no material at all).
+struct LazyCylinderRays {
+    const SweptCylinder& cyl;
+    int grid;
+    bool ready = false;
+    CylinderBound bound;
+    RayCylinder exact;
+
+    LazyCylinderRays(const SweptCylinder& c, int g) : cyl(c), grid(g) {}
+    /// Whether `list` meets the cheap superset of the exact interval on [tLo, tHi]: when
+    /// not, the exact interval cannot change the ray nor overlap its material.
+    bool mayMeet(const IntervalList& list, const Vec3& o, double tLo, double tHi)
+    {
+        if (!ready) {
+            bound = CylinderBound(cyl, grid);
+            exact = RayCylinder(cyl, grid);
+            ready = true;
+        }
+        const auto [lo, hi] = bound.range(o, tLo, tHi);
+        return lo <= hi && meets(list, std::max(lo, tLo), std::min(hi, tHi));
+    }
+};
+
 } // namespace
 
 // ---------------------------------------------------------------------------------------
@@ -1201,11 +1226,7 @@ struct DexelAccess {
     {
         const core::BoundingBox box = boxOf(p);
         const double minPiece = kSliverFraction * s.h_;
-        // Set up on the first ray that reaches them (most (primitive, grid, class) parts
-        // of small finishing moves meet no material at all).
-        CylinderBound bound;
-        RayCylinder exact;
-        bool ready = p.capsule;
+        LazyCylinderRays cyl(p.cyl, grid);
         return forRaysInBox(s, box, [&](int d, std::size_t ray, const Vec3& o, double tLo, double tHi) {
             IntervalList& list = s.rays_[d][ray];
             // Rays whose material does not reach into the primitive's box range along
@@ -1213,16 +1234,8 @@ struct DexelAccess {
             if (!meets(list, tLo, tHi)) return 0.0;
             // Nor those whose material misses a cheap superset of the exact interval
             // (subtract() would leave them untouched: the result is the same).
-            if (!p.capsule) {
-                if (!ready) {
-                    bound = CylinderBound(p.cyl, grid);
-                    exact = RayCylinder(p.cyl, grid);
-                    ready = true;
-                }
-                const auto [lo, hi] = bound.range(o, tLo, tHi);
-                if (!(lo <= hi) || !meets(list, std::max(lo, tLo), std::min(hi, tHi))) return 0.0;
-            }
-            const Span sp = p.capsule ? interval(d, o, p, tLo, tHi) : exact.span(o, tLo, tHi);
+            if (!p.capsule && !cyl.mayMeet(list, o, tLo, tHi)) return 0.0;
+            const Span sp = p.capsule ? interval(d, o, p, tLo, tHi) : cyl.exact.span(o, tLo, tHi);
             if (sp.empty()) return 0.0;
             return subtract(list, sp.lo, sp.hi, minPiece);
         }, /*parallel=*/rowClass < 0, /*stride=*/1, &p, &s, grid, rowClass, rowSums, classes);
@@ -1581,24 +1594,16 @@ void DexelAccess::contactPart(const DexelStock& s, const Primitive* prims, std::
     hits.clear();
     for (std::size_t k = 0; k < count; ++k) {
         const Primitive& p = prims[k];
-        CylinderBound bound;
-        RayCylinder exact;
-        bool ready = false;  // set up on the first ray that reaches them, as in cutPrimitive()
+        LazyCylinderRays cyl(p.cyl, d);
         forRaysInBox(
             s, sweptCylinderBox(p.cyl),
             [&](int dd, std::size_t ray, const Vec3& o, double tLo, double tHi) {
                 const IntervalList& list = s.rays_[dd][ray];
                 if (!meets(list, tLo, tHi)) return 0.0;
-                if (!ready) {
-                    bound = CylinderBound(p.cyl, d);
-                    exact = RayCylinder(p.cyl, d);
-                    ready = true;
-                }
                 // A span whose cheap superset misses the material adds nothing to the
                 // union's overlap with it (the overlap's terms stay the same): skip it.
-                const auto [lo, hi] = bound.range(o, tLo, tHi);
-                if (!(lo <= hi) || !meets(list, std::max(lo, tLo), std::min(hi, tHi))) return 0.0;
-                const Span sp = exact.span(o, tLo, tHi);
+                if (!cyl.mayMeet(list, o, tLo, tHi)) return 0.0;
+                const Span sp = cyl.exact.span(o, tLo, tHi);
                 if (!sp.empty()) hits.emplace_back(ray, sp);
                 return 0.0;
             },
