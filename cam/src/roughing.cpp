@@ -164,9 +164,37 @@ struct LevelPlan {
     std::size_t removable = 0;
 };
 
-/// Closed-polygon Douglas-Peucker keeping only chords that stay in A.
-std::vector<P2> simplifyClosed(const std::vector<P2>& pts, double tol, const Context& ctx, double z)
+/// Bilinear interpolation of a per-cell field at p (clamped to the grid).
+double bilinear(const std::vector<double>& f, const Context& ctx, P2 p)
 {
+    const double u = std::clamp((p.x - ctx.x0) / ctx.c, 0.0, double(ctx.nx - 1));
+    const double v = std::clamp((p.y - ctx.y0) / ctx.c, 0.0, double(ctx.ny - 1));
+    const int i = std::min(int(u), std::max(0, ctx.nx - 2)), j = std::min(int(v), std::max(0, ctx.ny - 2));
+    const int i1 = std::min(i + 1, ctx.nx - 1), j1 = std::min(j + 1, ctx.ny - 1);
+    const double fu = u - i, fv = v - j;
+    auto at = [&](int a, int b) { return f[std::size_t(b) * ctx.nx + std::size_t(a)]; };
+    return (1 - fv) * ((1 - fu) * at(i, j) + fu * at(i1, j)) + fv * ((1 - fu) * at(i, j1) + fu * at(i1, j1));
+}
+
+/// Closed-polygon Douglas-Peucker keeping only chords that stay in A and no nearer the
+/// target side than the first contour (interpolated dT >= s0 along the chord). The second
+/// condition keeps the passes of the levels nested: a deeper level's forbidden side only
+/// grows, so its passes stay within the band the passes above already cut, and the
+/// material standing beside the target side (left at the height of the levels above) is
+/// never met by the cutter's shank. A chord that cut a corner towards the target by a
+/// fraction of a cell left such a sliver up to 3 mm above the flutes (fresa verify of the
+/// kitten, setup 3).
+std::vector<P2> simplifyClosed(const std::vector<P2>& pts, double tol, const Context& ctx, double z,
+                               const std::vector<double>& dT)
+{
+    const double sMin = ctx.s0 - 0.01 * ctx.c;
+    auto chordOk = [&](P2 a, P2 b) {
+        if (!ctx.segmentAllowed(a, b, z)) return false;
+        const int steps = std::max(1, int(std::ceil(norm(b - a) / (0.25 * ctx.c))));
+        for (int s = 1; s < steps; ++s)
+            if (bilinear(dT, ctx, a + (double(s) / steps) * (b - a)) < sMin) return false;
+        return true;
+    };
     const std::size_t n = pts.size();
     if (n < 4) return pts;
     // Split at vertex 0 and the vertex farthest from it.
@@ -190,7 +218,7 @@ std::vector<P2> simplifyClosed(const std::vector<P2>& pts, double tol, const Con
             const double d = segmentDistance(at(i), at(a), at(b));
             if (d > dmax) dmax = d, imax = i;
         }
-        if (dmax <= tol && ctx.segmentAllowed(at(a), at(b), z)) continue;
+        if (dmax <= tol && chordOk(at(a), at(b))) continue;
         keep[imax] = 1;
         stack.push_back({a, imax});
         stack.push_back({imax, b});
@@ -439,7 +467,7 @@ LevelPlan planLevel(const Context& ctx, double z, core::Progress& progress)
     int basePrev = 0;
     auto makeLoop = [&](ContourLoop&& cl) {
         Loop loop;
-        loop.pts = simplifyClosed(cl.pts, 0.25 * ctx.c, ctx, z);
+        loop.pts = simplifyClosed(cl.pts, 0.25 * ctx.c, ctx, z, dT);
         if (loop.pts.size() < 3) loop.pts = std::move(cl.pts);
         int airVotes = 0;
         for (const P2& p : loop.pts) {
@@ -626,13 +654,60 @@ public:
     }
 
 private:
+    /// Where the cutter centre goes to clear cell `i`: its centre, or the point nearest to it
+    /// at least s0 (the first contour's offset) from the centres of the forbidden cells
+    /// (floor > z, or beyond the grid border), within half a cell of it so that the cell is
+    /// still cleared. False when there is none: a strip one cell wide is left for the
+    /// deeper levels' walls. A centre nearer the forbidden side than the contours of the
+    /// levels above would sweep a sliver beside it that those levels never cut; its
+    /// material stands up to their heights (fresa verify of the kitten found the shank of
+    /// the 3 mm roughing cutter in such a sliver, 0.4 mm high and 0.06 mm thick, more than
+    /// the 12 mm flutes above a clean-up cut at a holder cliff).
+    bool cleanupTarget(std::size_t i, P2& out) const
+    {
+        const long ci = long(i % std::size_t(ctx_.nx)), cj = long(i / std::size_t(ctx_.nx));
+        const P2 u = ctx_.centre(i);
+        std::vector<P2> sites;
+        for (long j = cj - 2; j <= cj + 2; ++j)
+            for (long ii = ci - 2; ii <= ci + 2; ++ii) {
+                const bool outside = ii < 0 || j < 0 || ii >= ctx_.nx || j >= ctx_.ny;
+                if (outside || ctx_.floor[std::size_t(j) * ctx_.nx + std::size_t(ii)] > z_)
+                    sites.push_back({ctx_.x0 + double(ii) * ctx_.c, ctx_.y0 + double(j) * ctx_.c});
+            }
+        const double sMin = ctx_.s0 - 1e-9;
+        auto clearance = [&](P2 p) {
+            double m = 1e300;
+            for (const P2& t : sites) m = std::min(m, norm(p - t));
+            return m;
+        };
+        if (clearance(u) >= sMin) {
+            out = u;
+            return true;
+        }
+        P2 away;
+        for (const P2& t : sites)
+            if (norm(u - t) < ctx_.s0) away = away + (1.0 / norm(u - t)) * (u - t);
+        const double len = norm(away);
+        if (len < 1e-9) return false;
+        away = (1.0 / len) * away;
+        for (int k = 1; k <= 8; ++k) {
+            const P2 p = u + (0.0625 * k * ctx_.c) * away;
+            if (clearance(p) >= sMin && ctx_.centreAllowed(p, z_)) {
+                out = p;
+                return true;
+            }
+        }
+        return false;
+    }
+
     /// Removable cells the contours missed (convex corners at large stepovers, thin
     /// necks): a straight cut from the nearest visited point within D to each of them.
     void cleanup()
     {
         for (std::size_t i = 0; i < ctx_.n(); ++i) {
             if (!(ctx_.floor[i] <= z_ && top_[i] > z_ + kEps)) continue;
-            const P2 u = ctx_.centre(i);
+            P2 u;
+            if (!cleanupTarget(i, u)) continue;
             const int bi = int(std::floor((u.x - ctx_.x0) / ctx_.D)), bj = int(std::floor((u.y - ctx_.y0) / ctx_.D));
             double best = 1e300;
             P2 wBest;
@@ -723,6 +798,10 @@ private:
     void travelTo(P2 q, double zArrive, double hApproach)
     {
         const double clear = ctx_.in.clearanceZ;
+        // Already there (a clean-up cut continuing from where the last one ended): no move.
+        // (It used to retract to the clearance and come back down beside a wall, and the
+        // job turned that descent into a plunge-feed move from the top of the stock.)
+        if (!atClearance_ && norm(q - cur_) == 0 && std::abs(curZ_ - zArrive) <= kEps) return;
         if (!atClearance_) {
             if (std::abs(curZ_ - zArrive) <= kEps && segmentClear(cur_, q, zArrive)) {
                 feed(MoveKind::Link, q, zArrive);

@@ -362,3 +362,110 @@ TEST(Roughing, DeterministicAndCancellable)
     CancelOnFirstReport cancel;
     EXPECT_THROW(runRoughing(in, {}, cancel), fresa::core::Cancelled);
 }
+
+namespace {
+
+struct ShankContacts {
+    int samples = 0;      ///< move samples whose cutter column above the flutes meets material
+    double worst = 0;     ///< mm, highest material above the flutes at such a sample
+    double worstZ = 0;    ///< mm, the tool tip height there
+};
+
+/// Replays the toolpath on a fine height field (cell `fine`, the stock top copied from the
+/// nearest grid cell) inside the window [x0, x1] x [y0, y1], moves sampled every fine/2:
+/// at each sample, the material within the cutter radius standing more than `flute` above
+/// the tool tip is met by the shank (as wide as the cutter, it does not cut; counted when
+/// within the radius less 0.01 mm) and stays, the rest within the radius is lowered to
+/// the tip. Finer than the
+/// planner's grid, it sees the slivers a pass leaves between two cell centres.
+ShankContacts shankContacts(const RoughingInput& in, const RoughingResult& res, double flute, double x0, double x1,
+                            double y0, double y1, double fine)
+{
+    const HeightGrid& g = in.stockTop;
+    const double R = 0.5 * in.toolDiameter;
+    const int nx = int(std::ceil((x1 - x0) / fine)) + 1, ny = int(std::ceil((y1 - y0) / fine)) + 1;
+    std::vector<double> top(std::size_t(nx) * ny);
+    for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) {
+            const long ci = std::clamp(std::lround((x0 + i * fine - g.x0) / g.cell), 0L, long(g.nx) - 1);
+            const long cj = std::clamp(std::lround((y0 + j * fine - g.y0) / g.cell), 0L, long(g.ny) - 1);
+            top[std::size_t(j) * nx + i] = g.z[std::size_t(cj) * g.nx + std::size_t(ci)];
+        }
+    ShankContacts out;
+    const auto& mv = res.path.moves;
+    const long rr = long(std::ceil(R / fine)) + 1;
+    for (std::size_t m = 1; m < mv.size(); ++m) {
+        const auto a = mv[m - 1].to, b = mv[m].to;
+        const int steps = std::max(1, int(std::ceil((b - a).norm() / (0.5 * fine))));
+        for (int s = 0; s <= steps; ++s) {
+            const auto p = a + (b - a) * (double(s) / steps);
+            if (p.x() < x0 - R || p.x() > x1 + R || p.y() < y0 - R || p.y() > y1 + R) continue;
+            const long ci = std::lround((p.x() - x0) / fine), cj = std::lround((p.y() - y0) / fine);
+            double over = 0;
+            for (long j = std::max(0L, cj - rr); j <= std::min(long(ny) - 1, cj + rr); ++j)
+                for (long i = std::max(0L, ci - rr); i <= std::min(long(nx) - 1, ci + rr); ++i) {
+                    const double dx = x0 + i * fine - p.x(), dy = y0 + j * fine - p.y();
+                    const double d2 = dx * dx + dy * dy;
+                    double& t = top[std::size_t(j) * nx + std::size_t(i)];
+                    if (d2 > R * R) continue;
+                    if (t > p.z() + flute + 1e-6) {
+                        // Above the flutes: the shank meets it (0.01 mm of tangency
+                        // allowed) and does not cut it.
+                        if (d2 <= (R - 0.01) * (R - 0.01)) over = std::max(over, t - p.z() - flute);
+                    } else if (t > p.z()) {
+                        t = p.z();
+                    }
+                }
+            if (over > 0) {
+                ++out.samples;
+                if (over > out.worst) out.worst = over, out.worstZ = p.z();
+            }
+        }
+    }
+    return out;
+}
+
+} // namespace
+
+// A pass of a deeper level must not reach beside a cliff further than the passes of the
+// levels above: the sliver they left there stands at their height, and the shank above the
+// flutes would rub it (fresa verify of the kitten: 0.06 mm^3 at a holder cliff, where the
+// clean-up of a strip two cells wide put the cutter centre on the cells next to the cliff,
+// a quarter cell nearer than the contours of the levels above, with material 15 mm above).
+// Here a slab (top 20) has a cliff at x <= 5 (floor 19) and a strip two cells wide beside
+// it (floor 0) that opens at y < 10 into a pocket (floor 0); right of the strip, floor 5.
+// Above 5 the contours run a quarter cell off the cliff's cells; below, only clean-up cuts
+// reach the strip, more than 12 mm below the cliff's top.
+TEST(Roughing, DeeperPassesStayWithinTheBandOfTheLevelsAboveBesideACliff)
+{
+    RoughingInput in;
+    in.stockTop = grid(97, 97, 0.25, [](double x, double y) { return inBox(x, y, 2, 2, 20, 22) ? 20.0 : kNoMaterial; });
+    in.floor = grid(97, 97, 0.25, [](double x, double y) {
+        if (x < 5.1) return 19.0;
+        if (x < 5.6 || y < 10) return 0.0;
+        return 5.0;
+    });
+    in.toolDiameter = 3.0;
+    in.clearanceZ = 25.0;
+    in.fluteLength = 100.0;  // as the job passes it: the depth is not limited by the flutes
+    RoughingParams p;
+    p.stepdown = 1.5;
+    fresa::core::Progress prog;
+    const RoughingResult res = runRoughing(in, p, prog);
+    expectSafe(replay(in, res, p.rampAngleDeg));
+
+    // The strip is cleared below the floor of its right-hand side (it is not simply skipped).
+    double stripCut = 0;
+    const auto& mv = res.path.moves;
+    for (std::size_t m = 1; m < mv.size(); ++m) {
+        const auto a = mv[m - 1].to, b = mv[m].to;
+        if (mv[m].kind == MoveKind::Cut && b.z() < 4.5 && a.z() < 4.5 && std::min(a.y(), b.y()) > 12 &&
+            std::max(a.x(), b.x()) < 5.6)
+            stripCut += (b - a).norm();
+    }
+    EXPECT_GT(stripCut, 5.0);
+
+    // With the real 12 mm flutes, nothing above them meets material left by earlier moves.
+    const ShankContacts sc = shankContacts(in, res, 12.0, 2.5, 7.5, 9.0, 23.0, 0.025);
+    EXPECT_EQ(sc.samples, 0) << "material up to " << sc.worst << " mm above the flutes at tip z = " << sc.worstZ;
+}

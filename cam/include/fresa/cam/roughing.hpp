@@ -17,7 +17,9 @@
 //    dT, dO and d = min(dT, dO) over P. The passes are the iso-contours of d at
 //    s0 + k * stepover * D (marching squares, s0 = 1.25 cells so that no contour vertex or
 //    chord enters a forbidden cell), simplified by Douglas-Peucker (tolerance cell/4, a
-//    chord is kept only if it stays in A). When the stepover exceeds 0.45 D an extra
+//    chord is kept only if it stays in A and no nearer T than s0: deeper levels have a
+//    larger T, so their passes stay within the band the levels above cut, and the shank
+//    never meets the material those left beside T). When the stepover exceeds 0.45 D an extra
 //    contour is added midway where a ridge of d would otherwise be left uncovered.
 //  - Contours near air (most vertices closer to O than to T) are cut outside-in (from
 //    the air towards the target, increasing d); contours near the target inside-out
@@ -39,7 +41,9 @@
 //    could only be entered blind (helix, ramp) waits until the others of its level are cut
 //    and is retried then (its neighbours usually give it a stepover start).
 //  - Clean-up: cells of the level the contours missed (convex corners at large stepovers)
-//    get a straight cut from the nearest visited point within D.
+//    get a straight cut from the nearest visited point within D, to the cell centre or, for
+//    a cell nearer T than s0, to the nearest point at least s0 from T within half a cell
+//    (none in a strip one cell wide: it is left, counted in uncutArea).
 //  - Links: a feed (MoveKind::Link) at the level when every cell within R (+1.5 cells) of
 //    the segment is already cleared at this level and the centre stays in A; else a lift
 //    to z + levelClearance when everything there is cleared by the levels above; else a
