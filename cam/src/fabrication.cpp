@@ -248,8 +248,10 @@ struct RoundedMesh {
 /// (manifold, oriented) connectivity as the exact result: CGAL's remove_degenerate_faces
 /// (zero-length edges collapsed, caps flipped, needles collapsed; coordinates stay the
 /// existing float points), then, while core::checkMesh finds degenerate (below its area
-/// threshold) or self-intersecting faces or two vertices share a position, the shortest
-/// edge of each such face (or at such a vertex) is collapsed when the link condition holds
+/// threshold) or self-intersecting faces or two vertices share a position: first the caps
+/// among the bad faces (apex within 1e-5 of the bounding-box diagonal from the longest
+/// edge) have that edge flipped (no vertex moves); in a round without such a flip, the
+/// shortest edge of each bad face (or at such a vertex) is collapsed when the link condition holds
 /// (so the mesh stays a closed 2-manifold), keeping the edge's smaller endpoint (by
 /// coordinates): every choice is made from the coordinates and the indices, so the result
 /// is deterministic. Stops after 12 rounds; what is left is counted in the result. Only
@@ -428,7 +430,8 @@ RoundedMesh roundExact(ISurface s, const Eigen::Matrix3d& rot, const Vec3& off)
     std::vector<std::array<double, 3>> keptPoints;  // where the last round's collapses kept a vertex
     std::set<FaceKey> badDegenerate, badSelf;       // the last check's bad faces, by geometry
     bool fullCheck = true;
-    double minArea = 0;
+    double minArea = 0, diag = 0;
+    std::set<std::array<double, 6>> flippedAway;  // edges (endpoint coordinates, sorted) a flip removed
     for (int round = 0;; ++round) {
         std::vector<ISurface::Face_index> degenerate;
         PMP::degenerate_faces(s, std::back_inserter(degenerate));
@@ -447,6 +450,7 @@ RoundedMesh roundExact(ISurface s, const Eigen::Matrix3d& rot, const Vec3& off)
         if (fullCheck) {
             const core::CheckReport r = core::checkMesh(cm, cp);
             minArea = cp.degenerateAreaRatio * r.diagonal * r.diagonal;
+            diag = r.diagonal;
             degenerateFaces = r.degenerateFaces;
             selfFaces = r.selfIntersectingFaces;
             out.nonManifold = r.nonManifoldEdgeCount + r.nonManifoldVertexCount;
@@ -464,6 +468,74 @@ RoundedMesh roundExact(ISurface s, const Eigen::Matrix3d& rot, const Vec3& off)
         out.badFaces = degenerateFaces.size() + selfFaces.size();
         out.coincident = same.size();
         if ((out.badFaces == 0 && out.coincident == 0) || round == 12) break;
+        // Caps first: a bad face whose apex lies within capTol of its longest edge (rounding
+        // moved the apex of an exact sliver, made by two nearly parallel crease lines of
+        // different shapes crossing, to the edge's other side: the sliver overlaps its
+        // neighbour across that edge). Flipping that edge removes the cap and keeps every
+        // vertex where it is: the surface moves by at most the cap's height, where collapsing
+        // an edge of the cap (its shortest may be long) would move a vertex by that edge's
+        // length (with grid-staggered shapes, 1.2 mm^3 of a box's 42,400). A flip
+        // never re-creates an edge a flip removed (no cycles); the bad faces at a flipped quad
+        // are not collapsed in the same round (the next round checks them again).
+        std::size_t flipped = 0;
+        std::vector<char> touched(s.num_vertices(), 0);  // vertices of the flipped quads
+        auto edgeKey = [&](ISurface::Vertex_index u, ISurface::Vertex_index w) {
+            std::array<double, 3> p{s.point(u).x(), s.point(u).y(), s.point(u).z()};
+            std::array<double, 3> q{s.point(w).x(), s.point(w).y(), s.point(w).z()};
+            if (q < p) std::swap(p, q);
+            return std::array<double, 6>{p[0], p[1], p[2], q[0], q[1], q[2]};
+        };
+        {
+            const double capTol = 1e-5 * diag;
+            std::vector<core::Index> bad = degenerateFaces;
+            bad.insert(bad.end(), selfFaces.begin(), selfFaces.end());
+            std::sort(bad.begin(), bad.end());
+            bad.erase(std::unique(bad.begin(), bad.end()), bad.end());
+            auto pos = [&](ISurface::Vertex_index v) {
+                const IPoint& p = s.point(v);
+                return Vec3(p.x(), p.y(), p.z());
+            };
+            for (const auto fi : bad) {
+                const auto h0 = s.halfedge(ISurface::Face_index(fi));
+                ISurface::Halfedge_index hl = h0;  // the longest edge (first of equals)
+                double best = -1;
+                for (const auto h : CGAL::halfedges_around_face(h0, s)) {
+                    const double l = (pos(s.target(h)) - pos(s.source(h))).squaredNorm();
+                    if (l > best) {
+                        best = l;
+                        hl = h;
+                    }
+                }
+                const auto a = s.source(hl), b = s.target(hl), cv = s.target(s.next(hl));
+                const Vec3 pa = pos(a), pb = pos(b), pc = pos(cv);
+                const double len = (pb - pa).norm();
+                const double shortest = std::min((pc - pa).norm(), (pc - pb).norm());
+                if (len <= 0 || (pb - pa).cross(pc - pa).norm() / len > capTol || shortest <= capTol)
+                    continue;  // not a cap (a needle's short edge is collapsed below)
+                const auto ho = s.opposite(hl);
+                if (s.is_border(ho)) continue;
+                const auto d = s.target(s.next(ho));
+                if (d == cv || s.degree(a) < 4 || s.degree(b) < 4 || CGAL::halfedge(cv, d, s).second ||
+                    flippedAway.count(edgeKey(cv, d)) > 0)  // never back: no flip cycles
+                    continue;
+                const Vec3 pd = pos(d);
+                const Vec3 nRef = (pa - pb).cross(pd - pb);  // the neighbour (b, a, d)
+                const Vec3 n1 = (pd - pa).cross(pc - pa);    // new (a, d, c)
+                const Vec3 n2 = (pb - pd).cross(pc - pd);    // new (d, b, c)
+                if (0.5 * n1.norm() <= 4 * minArea || 0.5 * n2.norm() <= 4 * minArea || n1.dot(nRef) <= 0 ||
+                    n2.dot(nRef) <= 0)
+                    continue;
+                flippedAway.insert(edgeKey(a, b));
+                CGAL::Euler::flip_edge(hl, s);
+                for (const auto v : {a, b, cv, d}) {
+                    touched[static_cast<std::size_t>(v)] = 1;
+                    const Vec3 p = pos(v);
+                    keptPoints.push_back({p.x(), p.y(), p.z()});
+                }
+                ++flipped;
+            }
+        }
+        out.collapsedEdges += flipped;
         // Per bad face (or coincident vertex), its edges (its umbrella's) shortest first; the
         // first one whose collapse keeps the mesh a 2-manifold is collapsed.
         std::vector<std::vector<ISurface::Edge_index>> todo;
@@ -481,9 +553,18 @@ RoundedMesh roundExact(ISurface s, const Eigen::Matrix3d& rot, const Vec3& off)
             for (const auto& [l, ei] : c) e.push_back(ei);
             todo.push_back(std::move(e));
         };
-        for (auto f : degenerateFaces) candidates(s.halfedge(ISurface::Face_index(f)), false);
-        for (auto f : selfFaces) candidates(s.halfedge(ISurface::Face_index(f)), false);
-        for (auto v : same) candidates(s.halfedge(ISurface::Vertex_index(v)), true);
+        // Faces at a flipped quad wait for the next round's check (the flip may have cured them).
+        auto faceTouched = [&](core::Index f) {
+            for (const auto v : CGAL::vertices_around_face(s.halfedge(ISurface::Face_index(f)), s))
+                if (touched[static_cast<std::size_t>(v)]) return true;
+            return false;
+        };
+        for (auto f : degenerateFaces)
+            if (!faceTouched(f)) candidates(s.halfedge(ISurface::Face_index(f)), false);
+        for (auto f : selfFaces)
+            if (!faceTouched(f)) candidates(s.halfedge(ISurface::Face_index(f)), false);
+        for (auto v : same)
+            if (!touched[v]) candidates(s.halfedge(ISurface::Vertex_index(v)), true);
         // A collapse is valid when none of the faces it keeps degenerates or turns over.
         auto collapseOk = [&](ISurface::Halfedge_index h) {  // removes source(h), keeps target(h)
             const auto v0 = s.source(h), v1 = s.target(h);
@@ -535,7 +616,7 @@ RoundedMesh roundExact(ISurface s, const Eigen::Matrix3d& rot, const Vec3& off)
             (void)changed;
         }
         out.collapsedEdges += collapsed;
-        if (collapsed == 0) break;
+        if (collapsed == 0 && flipped == 0) break;
     }
     if (out.collapsedEdges > 0) {
         // The local checks do not look at the connectivity: count it on the final mesh.

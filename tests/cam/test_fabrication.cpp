@@ -74,12 +74,18 @@ std::vector<Eigen::Vector2d> octagon(double apothem)
     return s;
 }
 
-TEST(Fabrication, BoxTargetsConvergeToTheBox)
+/// The box's four side setups, on staggered grids (the default) or on one grid: the box's
+/// faces lie on grid planes, and the shapes' creases cross them at shallow angles; the
+/// rounded stock of each setup must keep the exact volume (1e-6): the repair of the float
+/// rounding may not move material.
+void checkBoxTargets(double stagger)
 {
+    SCOPED_TRACE("gridStagger " + std::to_string(stagger));
     const JobPlan plan = boxPlan();
     FabricationParams params;
     params.endSetups = false;
     params.resolution = 1.0;
+    params.gridStagger = stagger;
     core::NullProgress progress;
     const Fabrication fab = runFabrication(plan, params, progress);
     ASSERT_EQ(fab.setups.size(), 4u);
@@ -132,6 +138,13 @@ TEST(Fabrication, BoxTargetsConvergeToTheBox)
     // The clamped slabs lose at most a cell-wide wedge where they meet the box's ends.
     EXPECT_GT(last.targetVolume, expected - 2 * std::numbers::pi * 400 * params.resolution);
     EXPECT_LT(last.targetVolume, expected + 80 * 40 * tol + 2 * std::numbers::pi * 400 * params.resolution);
+}
+
+TEST(Fabrication, BoxTargetsConvergeToTheBox)
+{
+    EXPECT_EQ(FabricationParams{}.gridStagger, 1.0);
+    checkBoxTargets(1.0);
+    checkBoxTargets(0.0);
 }
 
 TEST(Fabrication, WallsTiltThenStep)

@@ -86,12 +86,17 @@ struct FabricationParams {
     /// (phi the golden ratio; the conflict matrix keeps the unshifted grid). With one grid
     /// for all setups (0), every side shape has its creases on the same planes x = const,
     /// and each boolean meets the earlier shapes' faces edge on edge in those planes:
-    /// degenerate cases that CGAL's exact kernel decides in rational arithmetic. Measured on
-    /// david (9 sides + 2 ends): 1 cuts the booleans from about 135 s to 41 s, but it moves
-    /// the shapes (within one cell of the model), and on a grid-aligned box the rounded
-    /// stock then differs from the exact one by 3e-5 of its volume (too much repair): so the
-    /// default stays 0, the shapes exactly as with one grid.
-    double gridStagger = 0.0;
+    /// degenerate cases that CGAL's exact kernel decides in rational arithmetic. 1 spreads
+    /// the setups' grids over the whole cell (by the three-gap theorem the golden-ratio
+    /// offsets stay evenly spread for any number of setups: no two grids nearly coincide,
+    /// which would bring back near-degenerate slivers); each shape still contains the model
+    /// dilated by up to one cell of its own grid. Measured on david (9 sides + 2 ends): the
+    /// fabrication from about 128 s (0, loaded machine) to 53 s CPU (1). The rounded meshes stay within
+    /// 2e-7 of the exact volumes (the repair flips the slivers' caps instead of collapsing
+    /// them), and the area milled from a non-planned direction moves within the spread that
+    /// the grid's phase alone gives with one grid (david, 10 phases: 321 to 847 mm^2, mean
+    /// 413 with 0, 426 with 1; kitten: mean 547 and 558).
+    double gridStagger = 1.0;
     bool endSetups = true;           ///< add the two end setups after the sides
     bool bottomFirst = true;         ///< mill the bottom end (x = 0) first, as JobParams::bottomFirst
 };
