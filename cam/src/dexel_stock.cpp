@@ -10,8 +10,12 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
+#include <tbb/partitioner.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <atomic>
+#include <exception>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -1032,13 +1036,21 @@ struct DexelAccess {
         const double inv = 64.0 / (s.n_[d] * s.h_), o = s.origin_[d];
         std::uint64_t bits = 0;
         for (int i2 = b2 * kBrick; i2 < std::min(s.n_[a2], (b2 + 1) * kBrick); ++i2)
-            for (int i1 = b1 * kBrick; i1 < std::min(s.n_[a1], (b1 + 1) * kBrick); ++i1)
-                for (const Interval& iv : s.rays_[d][static_cast<std::size_t>(i1) + static_cast<std::size_t>(s.n_[a1]) * i2]) {
-                    const double k0 = std::floor((iv.lo - o) * inv - 1e-9), k1 = std::floor((iv.hi - o) * inv + 1e-9);
-                    if (k1 < 0 || k0 > 63) continue;
-                    const int ka = k0 < 0 ? 0 : static_cast<int>(k0), kb = k1 > 63 ? 63 : static_cast<int>(k1);
-                    bits |= (~std::uint64_t{0} >> (63 - kb)) & (~std::uint64_t{0} << ka);
+            for (int i1 = b1 * kBrick; i1 < std::min(s.n_[a1], (b1 + 1) * kBrick); ++i1) {
+                const std::size_t ray = static_cast<std::size_t>(i1) + static_cast<std::size_t>(s.n_[a1]) * i2;
+                if (s.rayStale_[d][ray]) {
+                    std::uint64_t rb = 0;
+                    for (const Interval& iv : s.rays_[d][ray]) {
+                        const double k0 = std::floor((iv.lo - o) * inv - 1e-9), k1 = std::floor((iv.hi - o) * inv + 1e-9);
+                        if (k1 < 0 || k0 > 63) continue;
+                        const int ka = k0 < 0 ? 0 : static_cast<int>(k0), kb = k1 > 63 ? 63 : static_cast<int>(k1);
+                        rb |= (~std::uint64_t{0} >> (63 - kb)) & (~std::uint64_t{0} << ka);
+                    }
+                    s.rayBits_[d][ray] = rb;
+                    s.rayStale_[d][ray] = 0;
                 }
+                bits |= s.rayBits_[d][ray];
+            }
         const std::size_t b = static_cast<std::size_t>(b1) + static_cast<std::size_t>(s.bricksAcross_[d]) * b2;
         s.brickBits_[d][b] = bits;
         s.brickDirty_[d][b] = 0;
@@ -1084,10 +1096,14 @@ struct DexelAccess {
             const double tLo = std::max(box.min[d], s.origin_[d]);
             const double tHi = std::min(box.max[d], s.origin_[d] + s.n_[d] * s.h_);
             if (tLo > tHi) continue;
-            Footprint fp;
-            if (prim) fp = footprintOf(*prim, a1, a2);
+            if (rowClass >= 0) {  // no brick row of this class in the box: nothing to visit
+                const int b2first = i2lo / kBrick;
+                if (b2first + ((rowClass - b2first % classes) % classes + classes) % classes > i2hi / kBrick) continue;
+            }
             const std::uint64_t want = segmentBits(s, d, tLo, tHi);
             if (want == 0) continue;
+            Footprint fp;
+            if (prim) fp = footprintOf(*prim, a1, a2);
             const int rows = i2hi - i2lo + 1;
             const std::size_t count = static_cast<std::size_t>(rows) * (i1hi - i1lo + 1);
             const bool serial = !parallel || count < 4096 || rows < 2 || stride > 1;
@@ -1237,7 +1253,9 @@ struct DexelAccess {
             if (!p.capsule && !cyl.mayMeet(list, o, tLo, tHi)) return 0.0;
             const Span sp = p.capsule ? interval(d, o, p, tLo, tHi) : cyl.exact.span(o, tLo, tHi);
             if (sp.empty()) return 0.0;
-            return subtract(list, sp.lo, sp.hi, minPiece);
+            const double removed = subtract(list, sp.lo, sp.hi, minPiece);
+            if (removed > 0) s.rayStale_[d][ray] = 1;
+            return removed;
         }, /*parallel=*/rowClass < 0, /*stride=*/1, &p, &s, grid, rowClass, rowSums, classes);
     }
 
@@ -1309,6 +1327,8 @@ void DexelStock::init(const core::BoundingBox& box, double resolution)
         // Everything may hold material and is dirty: the first visit computes the bits.
         brickBits_[d].assign(static_cast<std::size_t>(b1) * b2, ~std::uint64_t{0});
         brickDirty_[d].assign(static_cast<std::size_t>(b1) * b2, 1);
+        rayBits_[d].assign(rays_[d].size(), ~std::uint64_t{0});
+        rayStale_[d].assign(rays_[d].size(), 1);
     }
 }
 
@@ -1652,25 +1672,62 @@ std::vector<DexelStock::SimOutcome> DexelAccess::simulateImpl(DexelStock& s, con
     const std::size_t n = moves.size();
     std::vector<DexelStock::SimOutcome> result(n);
     if (n == 0) return result;
-    // 1. Every move's primitives (serial and cheap; throws before anything is cut).
+    // 1. Every move's primitives, in chunks of moves prepared concurrently (each chunk
+    // its own list, then joined in move order: the same list as a serial pass). A bad
+    // move throws before anything is cut.
     std::vector<Primitive> prims;
     std::vector<std::pair<std::size_t, std::size_t>> cuts(n);
     std::vector<std::array<PreparedContact, 2>> contacts(n);
-    for (std::size_t i = 0; i < n; ++i) {
-        const DexelStock::SimMove& m = moves[i];
-        if (!m.cutter) throw core::UsageError("simulation: a move without a cutter");
-        if (m.contactCount < 0 || m.contactCount > 2) throw core::UsageError("simulation: a move has 0 to 2 contact checks");
-        Eigen::Matrix3d toStock;
-        StepFrame frame;
-        if (m.fixedFrame) frame = fixedFrame(m.stockToWorkRotation, m.offset, toStock);
-        const gcode::Vec4 from = m.fixedFrame ? noA(m.from) : m.from, to = m.fixedFrame ? noA(m.to) : m.to;
-        cuts[i].first = prims.size();
-        prepareCut(s, *m.cutter, from, to, m.chordTolerance, frame, prims);
-        cuts[i].second = prims.size();
-        for (int j = 0; j < m.contactCount; ++j) {
-            const auto& c = m.contacts[static_cast<std::size_t>(j)];
-            contacts[i][static_cast<std::size_t>(j)] =
-                prepareContact(s, c.part, c.length, from, to, frame, c.sampleSpacing, prims);
+    {
+        constexpr std::size_t kChunk = 256;
+        const std::size_t chunks = (n + kChunk - 1) / kChunk;
+        std::vector<std::vector<Primitive>> chunkPrims(chunks);
+        std::vector<std::exception_ptr> chunkError(chunks);
+        auto prepareChunk = [&](std::size_t ch) {
+            std::vector<Primitive>& local = chunkPrims[ch];
+            try {
+                for (std::size_t i = ch * kChunk; i < std::min(n, (ch + 1) * kChunk); ++i) {
+                    const DexelStock::SimMove& m = moves[i];
+                    if (!m.cutter) throw core::UsageError("simulation: a move without a cutter");
+                    if (m.contactCount < 0 || m.contactCount > 2)
+                        throw core::UsageError("simulation: a move has 0 to 2 contact checks");
+                    Eigen::Matrix3d toStock;
+                    StepFrame frame;
+                    if (m.fixedFrame) frame = fixedFrame(m.stockToWorkRotation, m.offset, toStock);
+                    const gcode::Vec4 from = m.fixedFrame ? noA(m.from) : m.from, to = m.fixedFrame ? noA(m.to) : m.to;
+                    cuts[i].first = local.size();  // chunk-relative until the join
+                    prepareCut(s, *m.cutter, from, to, m.chordTolerance, frame, local);
+                    cuts[i].second = local.size();
+                    for (int j = 0; j < m.contactCount; ++j) {
+                        const auto& c = m.contacts[static_cast<std::size_t>(j)];
+                        contacts[i][static_cast<std::size_t>(j)] =
+                            prepareContact(s, c.part, c.length, from, to, frame, c.sampleSpacing, local);
+                    }
+                }
+            } catch (...) {
+                chunkError[ch] = std::current_exception();
+            }
+        };
+        if (chunks > 1)
+            tbb::parallel_for(std::size_t{0}, chunks, prepareChunk);
+        else if (chunks == 1)
+            prepareChunk(0);
+        for (const auto& e : chunkError)  // the first bad move's error, as a serial pass gives
+            if (e) std::rethrow_exception(e);
+        std::size_t size = 0;
+        for (const auto& c : chunkPrims) size += c.size();
+        prims.reserve(size);
+        for (std::size_t ch = 0; ch < chunks; ++ch) {
+            const std::size_t base = prims.size();
+            for (std::size_t i = ch * kChunk; i < std::min(n, (ch + 1) * kChunk); ++i) {
+                cuts[i].first += base;
+                cuts[i].second += base;
+                for (auto& pc : contacts[i]) {
+                    pc.primBegin += base;
+                    pc.primEnd += base;
+                }
+            }
+            prims.insert(prims.end(), chunkPrims[ch].begin(), chunkPrims[ch].end());
         }
     }
     // 2. Rows of each cut primitive per grid, and where its row sums go.
@@ -1678,6 +1735,16 @@ std::vector<DexelStock::SimOutcome> DexelAccess::simulateImpl(DexelStock& s, con
     std::vector<std::array<std::size_t, 3>> offsets(prims.size());
     std::size_t total = 0;
     double work = 0.0;  // rays in the cut primitives' boxes: small batches are not worth the tasks
+    constexpr int parts = 3 * kClasses;
+    // Rays in each part's share of the boxes (cuts, and contacts at their stride): the
+    // parts start longest first, which keeps the two cores busy to the batch's end.
+    std::array<double, parts> partWork{};
+    auto addRows = [&](int d, const std::pair<int, int>& r, double cols) {
+        for (int b2 = r.first / kBrick; r.first <= r.second && b2 <= r.second / kBrick; ++b2) {
+            const int lo = std::max(r.first, b2 * kBrick), hi = std::min(r.second, b2 * kBrick + kBrick - 1);
+            partWork[static_cast<std::size_t>(d * kClasses + b2 % kClasses)] += cols * (hi - lo + 1);
+        }
+    };
     for (std::size_t i = 0; i < n; ++i) {
         for (std::size_t k = cuts[i].first; k < cuts[i].second; ++k) {
             const core::BoundingBox box = boxOf(prims[k]);
@@ -1685,18 +1752,30 @@ std::vector<DexelStock::SimOutcome> DexelAccess::simulateImpl(DexelStock& s, con
                 rows[k][d] = boxRows(s, box, d);
                 const auto cols = range(s, p1(d), box.min[p1(d)], box.max[p1(d)]);
                 const int nr = std::max(0, rows[k][d].second - rows[k][d].first + 1);
-                work += std::max(0.0, static_cast<double>(cols.second - cols.first + 1)) * nr;
+                const double nc = std::max(0.0, static_cast<double>(cols.second - cols.first + 1));
+                work += nc * nr;
+                addRows(d, rows[k][d], nc);
                 offsets[k][d] = total;
                 total += static_cast<std::size_t>(nr);
             }
         }
-        for (int j = 0; j < moves[i].contactCount; ++j)
-            if (contacts[i][static_cast<std::size_t>(j)].active) work += 2000.0;
+        for (int j = 0; j < moves[i].contactCount; ++j) {
+            const PreparedContact& pc = contacts[i][static_cast<std::size_t>(j)];
+            if (!pc.active) continue;
+            work += 2000.0;
+            const double perRay = 1.0 / (static_cast<double>(pc.stride) * pc.stride);
+            for (std::size_t k = pc.primBegin; k < pc.primEnd; ++k) {
+                const core::BoundingBox box = boxOf(prims[k]);
+                for (int d = 0; d < 3; ++d) {
+                    const auto cols = range(s, p1(d), box.min[p1(d)], box.max[p1(d)]);
+                    addRows(d, boxRows(s, box, d), perRay * std::max(0.0, static_cast<double>(cols.second - cols.first + 1)));
+                }
+            }
+        }
     }
     std::vector<double> rowSums(total, 0.0);
     // 3. The parts, each over the whole batch in move order: the cut, then the contacts
     // (which thus see the material right after their move's cut on every ray).
-    constexpr int parts = 3 * kClasses;
     std::array<std::vector<std::pair<std::size_t, double>>, parts> contactOut;
     std::array<std::vector<std::pair<std::size_t, std::size_t>>, parts> contactRange;
     auto runPart = [&](int part) {
@@ -1723,9 +1802,18 @@ std::vector<DexelStock::SimOutcome> DexelAccess::simulateImpl(DexelStock& s, con
     if (work < 6000.0) {
         for (int part = 0; part < parts; ++part) runPart(part);
     } else {
-        tbb::parallel_for(tbb::blocked_range<int>(0, parts, 1), [&](const tbb::blocked_range<int>& r) {
-            for (int part = r.begin(); part != r.end(); ++part) runPart(part);
+        // Greedy list scheduling, longest part first: each worker takes the next part of
+        // the order. Which thread runs a part does not change its figures.
+        std::array<int, parts> order;
+        for (int p = 0; p < parts; ++p) order[static_cast<std::size_t>(p)] = p;
+        std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+            return partWork[static_cast<std::size_t>(a)] > partWork[static_cast<std::size_t>(b)];
         });
+        std::atomic<int> next{0};
+        const int workers = std::clamp(tbb::this_task_arena::max_concurrency(), 1, parts);
+        tbb::parallel_for(0, workers, [&](int) {
+            for (int q = next.fetch_add(1); q < parts; q = next.fetch_add(1)) runPart(order[static_cast<std::size_t>(q)]);
+        }, tbb::simple_partitioner());
     }
     // 4. Per move, the sums in the order of a serial sweep: per grid and primitive the rows
     // in row order, the primitives in order, the grids in order; a contact's rays in ray

@@ -235,6 +235,11 @@ private:
     /// primitive's range without reading their rays.
     std::array<std::vector<std::uint64_t>, 3> brickBits_;
     std::array<std::vector<std::uint8_t>, 3> brickDirty_;
+    /// Per ray: its own segment bits (brickBits_ is their OR over the brick), valid when
+    /// rayStale_ is 0. A cut marks the rays it changed stale, so refreshing a dirty brick
+    /// recomputes only those rays instead of all 64.
+    std::array<std::vector<std::uint64_t>, 3> rayBits_;
+    std::array<std::vector<std::uint8_t>, 3> rayStale_;
     std::array<int, 3> bricksAcross_{0, 0, 0};  ///< bricks along the first cross axis, per grid
 };
 
