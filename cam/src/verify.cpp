@@ -13,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 #include <png.h>
+#include <tbb/parallel_for.h>
 
 #include <csetjmp>
 
@@ -52,6 +53,8 @@ const core::ParamTable<VerifyParams>& verifyParamTable()
         {"park-height", &VerifyParams::parkHeight, "mm", 0.0, 1000.0, "each program starts this far above the stock"},
         {"mesh-cell", &VerifyParams::meshCell, "mm", 0.005, 10.0, "cell of simulated.stl (at least the resolution)"},
         {"image-size", &VerifyParams::imageSize, "px", 16, 4096, "side of each view in the report pictures"},
+        {"remeasure-gouges", &VerifyParams::remeasureGouges, "", 0, 100000,
+         "gouge readings beyond max-gouge re-measured on local stocks ten times finer (the deepest first; 0: none)"},
     };
     return table;
 }
@@ -266,6 +269,180 @@ struct FindingSink {
 
 std::string fmt(double v, int decimals) { return detail::roundedText(v, decimals); }
 
+/// A move the simulation cut with, kept for re-measuring gouges (refineGouges).
+struct CutRecord {
+    gcode::Vec4 from, to;
+    const VerifyTool* tool = nullptr;
+    std::uint32_t setup = 0;  ///< index into VerifyInput::setups
+};
+
+/// Re-measures the params.remeasureGouges deepest vertices whose gouge reading is beyond
+/// params.maxGouge (`partial`: there were more) on a fine local
+/// stock: a box of half-size b = max(2 h, (maxGouge + 1.5 h) / 0.9) around the vertex, at
+/// max(h / 10, b / 20), cut by
+/// every recorded move whose flutes can reach the box (in job order; the union of the
+/// sweeps does not depend on it), then measured as signedDeviation() does, with the
+/// vertex's own faces for its normal. A feature finer than the grid's rays (a sharp ridge,
+/// a thin fin) reads up to about half a cell deep as gouged on the full stock although no
+/// tool reached it (kitten at 0.05 mm: 0.020 mm where the ball passes 0.0004 mm inside);
+/// the local stock resolves it ten times finer. A reading at the local search limit
+/// (0.9 b) keeps the full stock's value, which is then at least as deep; readings deeper
+/// than maxGouge + 1.5 h are kept as they are (real gouges either way). Returns the
+/// number of vertices re-measured; writes their deviation in place.
+std::size_t refineGouges(const VerifyInput& input, const VerifyParams& params, const std::vector<CutRecord>& log,
+                         std::vector<double>& deviation, double& deepestBefore, double& deepestAfter, bool& partial,
+                         double& fineResolution, core::Progress& progress)
+{
+    const core::Mesh& model = input.model;
+    // Readings deeper than the limit by more than 1.5 rays' spacing are gouges whatever
+    // the finer look finds (the artefact stays within about one spacing): kept as read.
+    const double deepest = params.maxGouge + 1.5 * params.resolution;
+    std::vector<std::uint32_t> cand;
+    for (std::size_t v = 0; v < deviation.size(); ++v)
+        if (deviation[v] < -params.maxGouge && deviation[v] >= -deepest) cand.push_back(static_cast<std::uint32_t>(v));
+    std::sort(cand.begin(), cand.end(), [&](std::uint32_t a, std::uint32_t b) {
+        return deviation[a] != deviation[b] ? deviation[a] < deviation[b] : a < b;
+    });
+    const auto most = static_cast<std::size_t>(std::max(0, params.remeasureGouges));
+    const bool cut = cand.size() > most;
+    if (cut) cand.resize(most);
+    partial = cut;
+    if (cand.empty()) return 0;
+    deepestBefore = -deviation[cand.front()];
+    std::map<std::uint32_t, std::vector<std::size_t>> ring;  // candidate -> its faces
+    for (const auto v : cand) ring[v];
+    for (std::size_t f = 0; f < model.faceCount(); ++f)
+        for (core::Index v : model.face(f)) {
+            const auto it = ring.find(static_cast<std::uint32_t>(v));
+            if (it != ring.end()) it->second.push_back(f);
+        }
+    const double h = params.resolution;
+    // The local search (0.9 b) reaches the deepest reading re-measured; at most 40 rays
+    // across the box (ten times finer than the stock when the limit is small).
+    const double b = std::max(2 * h, deepest / 0.9), fine = std::max(h / 10, b / 20);
+    fineResolution = fine;
+    std::vector<double> refined(cand.size());
+    std::vector<std::size_t> replayed(cand.size(), 0);
+    auto remeasure = [&](std::size_t k) {
+        const std::uint32_t v = cand[k];
+        const Vec3 p = model.vertices[v];
+        // The vertex's faces, renumbered: its normal as signedDeviation() takes it.
+        core::Mesh local;
+        std::map<core::Index, core::Index> remap;
+        core::Index self = 0;
+        for (const std::size_t f : ring[v]) {
+            std::vector<core::Index> ids;
+            for (core::Index w : model.face(f)) {
+                auto [it, added] = remap.try_emplace(w, static_cast<core::Index>(local.vertexCount()));
+                if (added) local.addVertex(model.vertices[w]);
+                ids.push_back(it->second);
+            }
+            local.addFace(ids);
+        }
+        self = remap.at(v);
+        // The box of fresh material around the vertex.
+        core::Mesh box;
+        for (int c = 0; c < 8; ++c)
+            box.addVertex(p + b * Vec3((c & 1) ? 1 : -1, (c & 2) ? 1 : -1, (c & 4) ? 1 : -1));
+        const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+        for (const auto& q : quads) {
+            box.addTriangle(static_cast<core::Index>(q[0]), static_cast<core::Index>(q[1]), static_cast<core::Index>(q[2]));
+            box.addTriangle(static_cast<core::Index>(q[0]), static_cast<core::Index>(q[2]), static_cast<core::Index>(q[3]));
+        }
+        DexelStock fineStock = DexelStock::fromMesh(box, fine);
+        std::vector<DexelStock::SimMove> moves;
+        const double corner = b * std::sqrt(3.0);
+        for (const CutRecord& r : log) {
+            const VerifySetup& setup = input.setups[r.setup];
+            const SimCutter& cutter = r.tool->cutter;
+            const double reach = cutter.fluteLength + 0.5 * cutter.diameter + corner;
+            const Vec3 from(r.from.x, r.from.y, r.from.z), to(r.to.x, r.to.y, r.to.z);
+            DexelStock::SimMove sm;
+            sm.cutter = &cutter;
+            sm.from = r.from;
+            sm.to = r.to;
+            sm.chordTolerance = params.chordTolerance;
+            // A straight move's tool lies in the box of its tip path grown by the radius
+            // across and by the flute length upwards (work frame).
+            auto misses = [&](const Vec3& w) {
+                const double R = 0.5 * cutter.diameter;
+                return w.x() + corner < std::min(from.x(), to.x()) - R || w.x() - corner > std::max(from.x(), to.x()) + R ||
+                       w.y() + corner < std::min(from.y(), to.y()) - R || w.y() - corner > std::max(from.y(), to.y()) + R ||
+                       w.z() + corner < std::min(from.z(), to.z()) ||
+                       w.z() - corner > std::max(from.z(), to.z()) + cutter.fluteLength;
+            };
+            if (setup.kind == VerifySetup::Kind::Side) {
+                if (r.from.a == r.to.a) {
+                    if (misses(rotateX(p, r.from.a))) continue;
+                } else {
+                    // A rotary move: only the pieces (in its own linear (x, y, z, a)
+                    // parameter) where the tip passes within reach of the box. Samples every
+                    // degree and at most 0.5 mm of tip travel; each piece grows by one sample
+                    // and the test by the most the distance changes between samples.
+                    const double rp = std::hypot(p.y(), p.z());
+                    const double turn = std::abs(r.to.a - r.from.a), travel = (to - from).norm();
+                    const int n = std::clamp(static_cast<int>(std::ceil(std::max(turn, 2 * travel))), 1, 100000);
+                    const double slack = (turn / n) * (kPi / 180) * rp + travel / n;
+                    auto at = [&](double t) {
+                        return gcode::Vec4{r.from.x + t * (r.to.x - r.from.x), r.from.y + t * (r.to.y - r.from.y),
+                                           r.from.z + t * (r.to.z - r.from.z), r.from.a + t * (r.to.a - r.from.a)};
+                    };
+                    auto near = [&](int i) {
+                        const gcode::Vec4 q = at(static_cast<double>(i) / n);
+                        return (rotateX(p, q.a) - Vec3(q.x, q.y, q.z)).norm() <= reach + slack;
+                    };
+                    for (int i = 0; i <= n;) {
+                        if (!near(i)) {
+                            ++i;
+                            continue;
+                        }
+                        int j = i;
+                        while (j < n && near(j + 1)) ++j;
+                        DexelStock::SimMove piece = sm;
+                        piece.from = at(static_cast<double>(std::max(0, i - 1)) / n);
+                        piece.to = at(static_cast<double>(std::min(n, j + 1)) / n);
+                        moves.push_back(piece);
+                        i = j + 1;
+                    }
+                    continue;
+                }
+            } else {
+                if (misses(setup.rotation * p + setup.offset)) continue;
+                sm.fixedFrame = true;
+                sm.stockToWorkRotation = setup.rotation;
+                sm.offset = setup.offset;
+            }
+            moves.push_back(sm);
+        }
+        fineStock.simulate(moves);
+        core::NullProgress quiet;
+        const double limit = 0.9 * b;
+        const double d = signedDeviation(fineStock, local, limit, quiet)[self];
+        refined[k] = std::abs(d) >= limit * (1 - 1e-9) ? std::min(deviation[v], d) : d;
+        replayed[k] = moves.size();
+    };
+    // In chunks, deepest first, with a progress report (and cancel) between them. The
+    // replayed moves have a budget, a quarter of the job's (at least 50,000): past it the
+    // rest keep their readings. Counts, not times: the same vertices on every run.
+    constexpr std::size_t kChunk = 16;
+    const std::size_t budget = std::max<std::size_t>(50000, log.size() / 4);
+    std::size_t done = 0, spent = 0;
+    while (done < cand.size() && spent <= budget) {
+        const std::size_t end = std::min(cand.size(), done + kChunk);
+        tbb::parallel_for(done, end, remeasure);
+        for (std::size_t k = done; k < end; ++k) spent += replayed[k];
+        done = end;
+        progress.report(static_cast<double>(done) / static_cast<double>(cand.size()), "re-measuring gouges");
+    }
+    if (done < cand.size()) partial = true;
+    deepestAfter = 0.0;
+    for (std::size_t k = 0; k < done; ++k) {
+        deviation[cand[k]] = refined[k];
+        deepestAfter = std::max(deepestAfter, -refined[k]);
+    }
+    return done;
+}
+
 } // namespace
 
 VerifyResult runVerify(const VerifyInput& input, const VerifyParams& params, core::Progress& progress)
@@ -293,7 +470,9 @@ VerifyResult runVerify(const VerifyInput& input, const VerifyParams& params, cor
                                    ? "no machine named in job.json: travel and A limits not checked"
                                    : "machine profile '" + input.machineName + "' not found: travel and A limits not checked");
 
+    std::vector<CutRecord> cutLog;  // every simulated move, for refineGouges()
     for (const VerifySetup& setup : input.setups) {
+        const auto setupIndex = static_cast<std::uint32_t>(&setup - input.setups.data());
         const bool side = setup.kind == VerifySetup::Kind::Side;
         const std::string stage = "simulating " + setup.file;
         progress.report(simShare * static_cast<double>(blocksDone) / static_cast<double>(totalBlocks), stage);
@@ -403,6 +582,7 @@ VerifyResult runVerify(const VerifyInput& input, const VerifyParams& params, cor
                 }
                 slot[k - batchBegin] = batch.size();
                 batch.push_back(sm);
+                cutLog.push_back({m.start, m.end, tool, setupIndex});
             }
             outcomes = stock.simulate(batch);
         };
@@ -515,8 +695,21 @@ VerifyResult runVerify(const VerifyInput& input, const VerifyParams& params, cor
 
     // Deviation and its figures.
     {
-        core::SubProgress sub(progress, 0.9, 1.0);
+        core::SubProgress sub(progress, 0.9, 0.97);
         result.deviation = signedDeviation(stock, input.model, params.searchDistance, sub);
+    }
+    {
+        double before = 0, after = 0;
+        bool partial = false;
+        double fine = 0;
+        core::SubProgress sub(progress, 0.97, 1.0);
+        const std::size_t n = refineGouges(input, params, cutLog, result.deviation, before, after, partial, fine, sub);
+        if (n > 0)
+            result.notes.push_back(
+                std::to_string(n) + " gouge reading(s) beyond " + fmt(params.maxGouge, 3) + " mm re-measured on " +
+                fmt(fine, 4) + " mm local stocks cut by the moves within reach (features finer than the " +
+                fmt(params.resolution, 3) + " mm rays read as gouged): the deepest of them " + fmt(before, 4) + " -> " +
+                fmt(after, 4) + " mm" + (partial ? " (the deepest " + std::to_string(n) + " only; the others keep their readings)" : ""));
     }
     const core::Mesh& model = input.model;
     // Which rule makes the reachable surface (verify.hpp): the declared faces, when job.json

@@ -257,6 +257,60 @@ TEST(Verify, GoodJobPassesWithinTolerance)
     EXPECT_EQ(core::readMesh(tmp / "out" / "simulated.stl").faceCount(), r.simulated.faceCount());
 }
 
+// The rims of the turned and faced cylinder are sharp edges of both the model and the
+// machined material: at 0.1 mm rays their diagonal normals read as gouged by up to half
+// a cell although no move cuts inside the model. Re-measured on local stocks ten times
+// finer, they meet a 0.03 mm limit; without it they fail it.
+TEST(Verify, GougeReadingsOnSharpRimsAreReMeasuredFiner)
+{
+    test::TempDir tmp;
+    writeJobFolder(tmp.path(), {});
+    VerifyParams p = fastParams(0.1);
+    p.maxGouge = 0.03;
+    p.remeasureGouges = 0;
+    const VerifyResult coarse = verifyFolder(tmp.path(), p);
+    EXPECT_GT(coarse.maxGouge, 0.03);
+    EXPECT_FALSE(coarse.passed);
+    p.remeasureGouges = VerifyParams{}.remeasureGouges;
+    const VerifyResult fine = verifyFolder(tmp.path(), p);
+    EXPECT_LE(fine.maxGouge, 0.03) << fine.maxGougeAt.transpose();
+    EXPECT_TRUE(fine.passed);
+    bool noted = false;
+    for (const auto& n : fine.notes) noted = noted || n.find("re-measured") != std::string::npos;
+    EXPECT_TRUE(noted);
+    // Only gouge readings change: every other vertex keeps its reading.
+    std::size_t changed = 0;
+    for (std::size_t v = 0; v < coarse.deviation.size(); ++v)
+        if (fine.deviation[v] != coarse.deviation[v]) {
+            ++changed;
+            EXPECT_LT(coarse.deviation[v], -0.03);
+        }
+    EXPECT_GT(changed, 0u);
+    EXPECT_LE(changed, static_cast<std::size_t>(p.remeasureGouges));
+}
+
+// A real gouge stays one when re-measured: the side turned 0.1 mm below the model.
+TEST(Verify, ReMeasuredRealGougeStays)
+{
+    test::TempDir tmp;
+    JobSpec spec;
+    spec.side = sideProgram(7.9);
+    writeJobFolder(tmp.path(), spec);
+    VerifyParams p = fastParams(0.1);
+    p.maxGouge = 0.03;
+    p.remeasureGouges = 64;
+    const VerifyResult r = verifyFolder(tmp.path(), p);
+    EXPECT_FALSE(r.passed);
+    EXPECT_GE(r.maxGouge, 0.09);
+    const VerifyInput in = readVerifyInput(tmp.path());
+    for (std::size_t v = 0; v < in.model.vertexCount(); ++v) {
+        const core::Vec3& q = in.model.vertices[v];
+        if (q.x() > 0.5 && q.x() < 28.5 && std::hypot(q.y(), q.z()) > 7.9) {
+            ASSERT_NEAR(r.deviation[v], -0.1, 0.02) << q.transpose();
+        }
+    }
+}
+
 TEST(Verify, SetupShiftedHalfAMillimetreDownGouges)
 {
     test::TempDir tmp;

@@ -75,9 +75,14 @@ struct VerifyParams {
     double parkHeight = 10.0;      ///< mm above the stock where each program starts
     double meshCell = 0.2;         ///< mm, cell of simulated.stl (at least the resolution)
     int imageSize = 400;           ///< px, side of each view in the pictures
+    /// Gouge readings between maxGouge and maxGouge + 1.5 resolution re-measured, the
+    /// deepest first, each on a local stock ten times finer cut by the moves within reach
+    /// (0: none). Features finer than the rays (sharp ridges, rims) otherwise read up to
+    /// about one ray spacing deep as gouged; deeper readings are gouges either way.
+    int remeasureGouges = 256;
 };
 
-/// Flags: resolution, tolerance, max-gouge, min-within, chord-tolerance, search-distance,
+/// Flags: resolution, tolerance, max-gouge, min-within, chord-tolerance, search-distance, remeasure-gouges,
 /// crash-volume, collision-spacing, holder-spacing, park-height, mesh-cell, image-size.
 const core::ParamTable<VerifyParams>& verifyParamTable();
 
