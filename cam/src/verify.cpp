@@ -330,7 +330,7 @@ std::size_t refineGouges(const VerifyInput& input, const VerifyParams& params, c
         core::Mesh local;
         std::map<core::Index, core::Index> remap;
         core::Index self = 0;
-        for (const std::size_t f : ring[v]) {
+        for (const std::size_t f : ring.at(v)) {  // at(): a read, from many threads
             std::vector<core::Index> ids;
             for (core::Index w : model.face(f)) {
                 auto [it, added] = remap.try_emplace(w, static_cast<core::Index>(local.vertexCount()));
