@@ -54,7 +54,7 @@ const core::ParamTable<VerifyParams>& verifyParamTable()
         {"mesh-cell", &VerifyParams::meshCell, "mm", 0.005, 10.0, "cell of simulated.stl (at least the resolution)"},
         {"image-size", &VerifyParams::imageSize, "px", 16, 4096, "side of each view in the report pictures"},
         {"remeasure-gouges", &VerifyParams::remeasureGouges, "", 0, 100000,
-         "gouge readings beyond max-gouge re-measured on local stocks ten times finer (the deepest first; 0: none)"},
+         "gouge readings up to 1.5 resolution past max-gouge re-measured on local stocks ten times finer (the deepest first; 0: none)"},
     };
     return table;
 }
