@@ -248,6 +248,24 @@ void raySphere(const Vec3& o, int d, const Vec3& c, double r, Span& span)
     span.add(-b - q, -b + q);
 }
 
+/// The t where A t^2 + 2 B t + C <= 0 (A >= 0), as [ta, tb]: the side of a capsule seen
+/// along a line. `flat` (A negligible): every t when C <= 0. False when there is none.
+bool capsuleSideRoots(double A, double B, double C, bool flat, double& ta, double& tb)
+{
+    if (flat) {
+        if (C > 0) return false;
+        ta = -std::numeric_limits<double>::infinity();
+        tb = std::numeric_limits<double>::infinity();
+        return true;
+    }
+    const double disc = B * B - A * C;
+    if (disc < 0) return false;
+    const double q = std::sqrt(disc);
+    ta = (-B - q) / A;
+    tb = (-B + q) / A;
+    return true;
+}
+
 Span rayCapsule(const Vec3& o, int d, const Capsule& cap)
 {
     Span span;
@@ -264,17 +282,7 @@ Span rayCapsule(const Vec3& o, int d, const Capsule& cap)
     uP[d] += 1.0;
     const double A = uP.squaredNorm(), B = mP.dot(uP), C = mP.squaredNorm() - cap.r * cap.r;
     double ta, tb;
-    if (A < 1e-14) {
-        if (C > 0) return span;
-        ta = -std::numeric_limits<double>::infinity();
-        tb = std::numeric_limits<double>::infinity();
-    } else {
-        const double disc = B * B - A * C;
-        if (disc < 0) return span;
-        const double q = std::sqrt(disc);
-        ta = (-B - q) / A;
-        tb = (-B + q) / A;
-    }
+    if (!capsuleSideRoots(A, B, C, A < 1e-14, ta, tb)) return span;
     // Keep the part whose projection on the segment lies in [0, 1]: s(t) = (mw + t wd) / ww.
     if (std::abs(wd) < 1e-15) {
         const double s = mw / ww;
@@ -465,17 +473,7 @@ struct RayCylinder {
         const Vec3& uP = lcUP;
         const double A = lcA, B = mP.dot(uP), C = mP.squaredNorm() - r2;
         double ta, tb;
-        if (lcFlatA) {
-            if (C > 0) return span;
-            ta = -inf;
-            tb = inf;
-        } else {
-            const double disc = B * B - A * C;
-            if (disc < 0) return span;
-            const double q = std::sqrt(disc);
-            ta = (-B - q) / A;
-            tb = (-B + q) / A;
-        }
+        if (!capsuleSideRoots(A, B, C, lcFlatA, ta, tb)) return span;
         if (lcFlatDw) {
             const double sp = pw / ww;
             if (sp < 0 || sp > 1) return span;
