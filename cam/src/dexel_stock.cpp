@@ -148,6 +148,11 @@ double subtract(IntervalList& list, double t0, double t1, double minPiece)
     }
     const auto before = static_cast<std::size_t>(first - b);
     const auto after = static_cast<std::size_t>(e - it);
+    // A cut that only grazes a piece's rounded end keeps the list as it is: no rewrite.
+    if (it - first == np && std::equal(first, it, pieces.begin(), [](const Interval& x, const Interval& y) {
+            return x.lo == y.lo && x.hi == y.hi;
+        }))
+        return removed;
     const std::size_t n = before + static_cast<std::size_t>(np) + after;
     // New list: [b, first), the pieces, [it, e). Small lists on the stack.
     constexpr std::size_t kStack = 32;
@@ -165,6 +170,24 @@ double subtract(IntervalList& list, double t0, double t1, double minPiece)
         list.assign(scratch.data(), static_cast<std::uint32_t>(scratch.size()));
     }
     return removed;
+}
+
+/// Whether subtract(list, lo, hi, minPiece) leaves `list` as it is for every [lo, hi]
+/// inside [t0, t1]: no material inside (t0, t1) but, at most, a piece ending at float(t0)
+/// from below or one starting at float(t1) from above. Such a piece is what an earlier cut
+/// with the same end left (the floor under a flat end, rounded up to float): subtract()
+/// rounds any end in [t0, float(t0)) to the same float, so it keeps the piece as it is.
+bool subtractIsNoOp(const IntervalList& list, double t0, double t1, double minPiece)
+{
+    for (const Interval& iv : list) {
+        if (iv.hi <= t0) continue;
+        if (iv.lo >= t1) return true;
+        const double lo = iv.lo, hi = iv.hi;
+        if (lo < t0 && iv.hi == static_cast<float>(t0) && hi - lo >= minPiece) continue;
+        if (hi > t1 && iv.lo == static_cast<float>(t1) && hi - lo >= minPiece) continue;
+        return false;
+    }
+    return true;
 }
 
 /// Whether any material interval of `list` meets the open range (t0, t1).
@@ -485,6 +508,35 @@ struct RayCylinder {
         }
         if (ta <= tb) span.add(ta, tb);
         return span;
+    }
+
+    /// For the AlongAxis and AcrossMotion kinds, whose axial condition does not depend on
+    /// s: the range [t0, t1] of t in [tLo, tHi] that meets it, with span()'s own
+    /// arithmetic, so that span() lies inside it to the bit (false: the ray misses the slab,
+    /// or the kind is General).
+    bool axialSlab(const Vec3& o, double tLo, double tHi, double& t0, double& t1) const
+    {
+        if (kind == Kind::General) return false;
+        const double ea = (o - c.base).dot(c.axis);
+        if (kind == Kind::AlongAxis) {
+            t0 = unitUa ? -ea * ua : -ea / ua;
+            t1 = unitUa ? (c.height - ea) * ua : (c.height - ea) / ua;
+            if (t0 > t1) std::swap(t0, t1);
+            t0 = std::max(t0, tLo);
+            t1 = std::min(t1, tHi);
+            return t0 <= t1;
+        }
+        t0 = tLo;
+        t1 = tHi;
+        if (std::abs(ua) > 1e-15) {
+            double a0 = -ea / ua, a1 = (c.height - ea) / ua;
+            if (a0 > a1) std::swap(a0, a1);
+            t0 = std::max(t0, a0);
+            t1 = std::min(t1, a1);
+        } else if (ea < 0 || ea > c.height) {
+            return false;
+        }
+        return t0 <= t1;
     }
 
     /// The exact interval along the ray through o (o[d] = 0), clipped to [tLo, tHi].
@@ -977,15 +1029,28 @@ struct LazyCylinderRays {
     RayCylinder exact;
 
     LazyCylinderRays(const SweptCylinder& c, int g) : cyl(c), grid(g) {}
+    void prepare()
+    {
+        if (ready) return;
+        bound = CylinderBound(cyl, grid);
+        exact = RayCylinder(cyl, grid);
+        ready = true;
+    }
+    /// Whether the exact interval, whatever it is, cannot change `list`: its axial slab
+    /// (exact, see RayCylinder::axialSlab) holds no material that subtract() would take.
+    bool noOp(const IntervalList& list, const Vec3& o, double tLo, double tHi, double minPiece)
+    {
+        prepare();
+        double t0, t1;
+        if (exact.kind == RayCylinder::Kind::General) return false;
+        if (!exact.axialSlab(o, tLo, tHi, t0, t1)) return true;
+        return subtractIsNoOp(list, t0, t1, minPiece);
+    }
     /// Whether `list` meets the cheap superset of the exact interval on [tLo, tHi]: when
     /// not, the exact interval cannot change the ray nor overlap its material.
     bool mayMeet(const IntervalList& list, const Vec3& o, double tLo, double tHi)
     {
-        if (!ready) {
-            bound = CylinderBound(cyl, grid);
-            exact = RayCylinder(cyl, grid);
-            ready = true;
-        }
+        prepare();
         const auto [lo, hi] = bound.range(o, tLo, tHi);
         return lo <= hi && meets(list, std::max(lo, tLo), std::min(hi, tHi));
     }
@@ -1248,7 +1313,7 @@ struct DexelAccess {
             if (!meets(list, tLo, tHi)) return 0.0;
             // Nor those whose material misses a cheap superset of the exact interval
             // (subtract() would leave them untouched: the result is the same).
-            if (!p.capsule && !cyl.mayMeet(list, o, tLo, tHi)) return 0.0;
+            if (!p.capsule && (cyl.noOp(list, o, tLo, tHi, minPiece) || !cyl.mayMeet(list, o, tLo, tHi))) return 0.0;
             const Span sp = p.capsule ? interval(d, o, p, tLo, tHi) : cyl.exact.span(o, tLo, tHi);
             if (sp.empty()) return 0.0;
             const double removed = subtract(list, sp.lo, sp.hi, minPiece);

@@ -315,6 +315,44 @@ TEST(DexelStock, DeterministicAcrossRuns)
         }
 }
 
+TEST(DexelStock, RetracingAFlatPassTakesNothingAndChangesNoRay)
+{
+    // A flat end's floor is stored rounded to float; a later pass over the same floor
+    // (the next move of a contour, a retrace) must leave every ray as it is, while a pass
+    // 2 um deeper must still take its layer. At A = 0 the tool axis runs along a grid
+    // (the along-axis sweep), at A = 36 deg across all of them (the general level move).
+    for (const double a : {0.0, 36.0}) {
+        DexelStock s = DexelStock::cylinder(30, 40, 0.1);
+        const SimCutter c = flat(3, 8);
+        EXPECT_GT(s.cut(c, at(5, -4, 12, a), at(30, 3, 12, a)), 10.0);
+        DexelStock once = s;
+        EXPECT_EQ(s.cut(c, at(8, -3.16, 12, a), at(25, 1.6, 12, a)), 0.0) << "A = " << a;
+        EXPECT_EQ(s.cut(c, at(30, 3, 12, a), at(5, -4, 12, a)), 0.0) << "A = " << a;
+        const auto n = s.gridSize();
+        for (int d = 0; d < 3; ++d) {
+            const int n1 = n[(d + 1) % 3], n2 = n[(d + 2) % 3];
+            for (int i2 = 0; i2 < n2; i2 += 3)
+                for (int i1 = 0; i1 < n1; i1 += 3) {
+                    const auto x = s.rayIntervals(d, i1, i2), y = once.rayIntervals(d, i1, i2);
+                    ASSERT_EQ(x.size(), y.size()) << "A = " << a << ", grid " << d;
+                    for (std::size_t k = 0; k < x.size(); ++k) {
+                        ASSERT_EQ(x[k].lo, y[k].lo);
+                        ASSERT_EQ(x[k].hi, y[k].hi);
+                    }
+                }
+        }
+        // 2 um deeper: the floor's area (25.96 mm x 3 mm plus the end caps) x 0.002 mm. A
+        // tri-dexel volume is the mean of the three grids' lengths: the grids whose rays
+        // lie in the floor's plane (X and Y at A = 0) see a layer thinner than their
+        // spacing only where a ray falls into it, so at least the third of the grid across
+        // the floor counts.
+        const double floorArea = 25.96 * 3;
+        const double deeper = s.cut(c, at(5, -4, 11.998, a), at(30, 3, 11.998, a));
+        EXPECT_GT(deeper, 0.9 * 0.002 * floorArea / 3) << "A = " << a;
+        EXPECT_LT(deeper, 1.5 * 0.002 * (floorArea + 7.07)) << "A = " << a;
+    }
+}
+
 TEST(DexelStock, FixedFrameCutFacesAnEnd)
 {
     // An end setup (job.hpp): work X Y Z = stock y, z, x - 30, tool along stock +X.
