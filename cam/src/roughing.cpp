@@ -43,6 +43,7 @@ namespace {
 
 constexpr double kEps = 1e-6;         // mm: "above the level" tolerance
 constexpr double kChordTolerance = 0.25;  // contour simplification tolerance, in cells
+constexpr double kHelixSagitta = 0.02;    // mm: helix chords (a roughing bore, finished later)
 constexpr double kEdtInf = 1e20;      // squared cell distance meaning "no site"
 constexpr double kAirGap = 0.05;      // mm above the material where a helix or ramp starts
 
@@ -993,7 +994,10 @@ private:
     void helix(P2 c, double hStart)
     {
         const double r = ctx_.helixR, twoPi = 2 * std::numbers::pi;
-        const int perTurn = std::max(16, int(std::ceil(twoPi * r / (0.5 * ctx_.c))));
+        // Chords with a sagitta of at most kHelixSagitta: the inscribed polygon stays inside
+        // the helix circle (so inside A), and the bore is at most that much narrower.
+        const double maxStep = 2 * std::acos(std::max(-1.0, 1.0 - kHelixSagitta / r));
+        const int perTurn = std::max(16, int(std::ceil(twoPi / maxStep)));
         const double dA = twoPi / perTurn;
         const double drop = 2 * r * std::sin(0.5 * dA) * ctx_.tanA;  // per full chord
         auto on = [&](double a) { return c + P2{r * std::cos(a), r * std::sin(a)}; };

@@ -279,6 +279,19 @@ TEST(Roughing, ClosedPocketGetsAHelixEntryAndCounterClockwiseWalls)
             std::abs(std::hypot(mv[m].to.x() - 10, mv[m].to.y() - 10) - rh) < 0.3)
             ++helixMoves;
     EXPECT_GE(helixMoves, 5 * 16);
+    // Its chords: each within 0.02 mm (sagitta) of the circle, and not finer than needed
+    // for that (a chord of a quarter cell would make 68 moves a turn at this radius): only
+    // a helix's partial first and last chords are shorter.
+    int shortChords = 0;
+    for (std::size_t m = 1; m < mv.size(); ++m)
+        if (mv[m].kind == MoveKind::Ramp && mv[m].to.z() < mv[m - 1].to.z()) {
+            const double chord = std::hypot(mv[m].to.x() - mv[m - 1].to.x(), mv[m].to.y() - mv[m - 1].to.y());
+            const double mid = std::hypot(0.5 * (mv[m].to.x() + mv[m - 1].to.x()) - 10, 0.5 * (mv[m].to.y() + mv[m - 1].to.y()) - 10);
+            if (std::abs(mid - rh) > 0.3) continue;
+            EXPECT_LE(rh - mid, 0.02 + 1e-9);
+            if (chord < 0.3) ++shortChords;
+        }
+    EXPECT_LE(shortChords, 2 * res.levels);
     // Walls: the contours near the pocket boundary run counter-clockwise.
     const auto [cw, ccw] = turning(res, 10, 10, 3.5, 5.0, 3.0);
     EXPECT_GT(ccw, 30.0);
