@@ -369,6 +369,11 @@ ExpansionStats alphaExpansion(const PottsProblem& pb, std::vector<int>& labels, 
                 } else if (needA) {
                     first.compute(labels, current, moveA);
                     ++stats.expansions;
+                } else if (needB) {
+                    // Only b needs an expansion: compute it (a skipped a leaves the labels as
+                    // they are, so b's move is the serial one).
+                    second.compute(labels, current, moveB);
+                    ++stats.expansions;
                 }
                 bool changedA = false;
                 if (needA) {
