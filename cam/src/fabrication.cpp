@@ -268,9 +268,10 @@ ISurface snapshotOf(const ESurface& m)
     std::vector<std::pair<ESurface::Vertex_index, ISurface::Vertex_index>> v2v;
     CGAL::copy_face_graph(m, s, CGAL::parameters::vertex_to_vertex_output_iterator(std::back_inserter(v2v)));
     for (const auto& [ve, vi] : v2v) {
-        const EPoint& p = m.point(ve);
-        s.point(vi) = IPoint(CGAL::to_double(CGAL::exact(p.x())), CGAL::to_double(CGAL::exact(p.y())),
-                             CGAL::to_double(CGAL::exact(p.z())));
+        // The exact point itself: p.x() would make a lazy number per coordinate (a node
+        // and a copy of the rational each); the values are the same.
+        const auto& e = CGAL::exact(m.point(ve));
+        s.point(vi) = IPoint(CGAL::to_double(e.x()), CGAL::to_double(e.y()), CGAL::to_double(e.z()));
     }
     return s;
 }
@@ -684,10 +685,7 @@ bool canonicalizeExact(ESurface& m)
 void settleExact(ESurface& m)
 {
     for (const auto v : m.vertices()) {
-        const EPoint& p = m.point(v);
-        CGAL::exact(p.x());
-        CGAL::exact(p.y());
-        CGAL::exact(p.z());
+        CGAL::exact(m.point(v));  // the point's exact value (not one lazy number per coordinate)
     }
 }
 
@@ -766,9 +764,10 @@ std::vector<Offset> disk(double radius, double cell)
     return out;
 }
 
-/// Per node: min over the disk of value[q] + addDist * |p - q|.
-std::vector<double> minFilter(const Grid& g, const std::vector<double>& value, const std::vector<Offset>& offs,
-                              double addDist)
+/// Per node: min over the disk of value[q] + addDist * |p - q| (nodes off the grid and
+/// +inf values ignored), by trying every offset.
+std::vector<double> minFilterDirect(const Grid& g, const std::vector<double>& value, const std::vector<Offset>& offs,
+                                    double addDist)
 {
     std::vector<double> out(g.size(), kInf);
     tbb::parallel_for(0, g.ny, [&](int j) {
@@ -782,6 +781,84 @@ std::vector<double> minFilter(const Grid& g, const std::vector<double>& value, c
                 best = std::min(best, v + addDist * o.dist);
             }
             out[g.at(i, j)] = best;
+        }
+    });
+    return out;
+}
+
+/// Row half-widths of an offset set: w[dj + r] = w such that the offsets of row dj are
+/// exactly di = -w..w (-1: the row is empty), r the largest |dj|. Empty when some row is
+/// not such an interval (then the rows cannot be filtered as windows).
+std::vector<int> rowHalfWidths(const std::vector<Offset>& offs, int& r)
+{
+    r = 0;
+    for (const auto& o : offs) r = std::max(r, std::abs(o.dj));
+    std::vector<int> w(static_cast<std::size_t>(2 * r + 1), -1), count(w.size(), 0);
+    for (const auto& o : offs) {
+        const auto k = static_cast<std::size_t>(o.dj + r);
+        w[k] = std::max(w[k], std::abs(o.di));
+        ++count[k];
+    }
+    for (std::size_t k = 0; k < w.size(); ++k)
+        if (w[k] >= 0 && count[k] != 2 * w[k] + 1) return {};
+    return w;
+}
+
+/// Per node: min over the disk of value[q] + addDist * |p - q| (nodes off the grid and +inf
+/// values ignored). With addDist = 0 (a plain erosion by the disk) the disk is taken row by
+/// row: each row of offsets dj is a window di = -w..w, so the minimum is that over the rows
+/// of the horizontal window minima, each computed for all nodes in O(1) per node (van Herk
+/// / Gil-Werman: block prefix and suffix minima). O(r) per node instead of O(r^2); the same
+/// values as trying every offset (only minima are taken, no arithmetic).
+std::vector<double> minFilter(const Grid& g, const std::vector<double>& value, const std::vector<Offset>& offs,
+                              double addDist)
+{
+    int r = 0;
+    const std::vector<int> w = addDist == 0 ? rowHalfWidths(offs, r) : std::vector<int>{};
+    if (w.empty()) return minFilterDirect(g, value, offs, addDist);
+    std::vector<int> widths;
+    for (const int x : w)
+        if (x >= 0) widths.push_back(x);
+    std::sort(widths.begin(), widths.end());
+    widths.erase(std::unique(widths.begin(), widths.end()), widths.end());
+    // hmin[k][node]: min of value over the row window [i - widths[k], i + widths[k]].
+    std::vector<std::vector<double>> hmin(widths.size(), std::vector<double>(g.size(), kInf));
+    tbb::parallel_for(0, g.ny, [&](int j) {
+        std::vector<double> x, pre, suf;
+        for (std::size_t k = 0; k < widths.size(); ++k) {
+            const int ww = widths[k], len = 2 * ww + 1;
+            const int m = g.nx + 2 * ww;  // the row padded with +inf on both sides
+            x.assign(static_cast<std::size_t>(m), kInf);
+            for (int i = 0; i < g.nx; ++i) x[static_cast<std::size_t>(i + ww)] = value[g.at(i, j)];
+            pre.resize(x.size());
+            suf.resize(x.size());
+            for (int t = 0; t < m; ++t)
+                pre[static_cast<std::size_t>(t)] =
+                    t % len == 0 ? x[static_cast<std::size_t>(t)]
+                                 : std::min(pre[static_cast<std::size_t>(t - 1)], x[static_cast<std::size_t>(t)]);
+            for (int t = m - 1; t >= 0; --t)
+                suf[static_cast<std::size_t>(t)] =
+                    (t + 1) % len == 0 || t == m - 1
+                        ? x[static_cast<std::size_t>(t)]
+                        : std::min(suf[static_cast<std::size_t>(t + 1)], x[static_cast<std::size_t>(t)]);
+            // Window of node i: padded [i, i + len - 1].
+            for (int i = 0; i < g.nx; ++i)
+                hmin[k][g.at(i, j)] =
+                    std::min(suf[static_cast<std::size_t>(i)], pre[static_cast<std::size_t>(i + len - 1)]);
+        }
+    });
+    std::vector<std::size_t> rowWidth(w.size(), 0);
+    for (std::size_t d = 0; d < w.size(); ++d)
+        if (w[d] >= 0)
+            rowWidth[d] = static_cast<std::size_t>(std::lower_bound(widths.begin(), widths.end(), w[d]) - widths.begin());
+    std::vector<double> out(g.size(), kInf);
+    tbb::parallel_for(0, g.ny, [&](int j) {
+        for (int dj = -r; dj <= r; ++dj) {
+            const auto d = static_cast<std::size_t>(dj + r);
+            const int b = j + dj;
+            if (w[d] < 0 || b < 0 || b >= g.ny) continue;
+            const std::vector<double>& hk = hmin[rowWidth[d]];
+            for (int i = 0; i < g.nx; ++i) out[g.at(i, j)] = std::min(out[g.at(i, j)], hk[g.at(i, b)]);
         }
     });
     return out;
@@ -1471,6 +1548,36 @@ Fabrication runFabrication(const JobPlan& plan, const FabricationParams& params,
     progress.report(1.0, "fabrication done");
     return fab;
 }
+
+namespace detail {
+
+namespace {
+Grid testGrid(const std::vector<double>& values, int nx, int ny, double cell, double radius)
+{
+    if (nx < 0 || ny < 0 || values.size() != static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny))
+        throw core::UsageError("diskMinimum: the values do not fill the nx x ny grid");
+    if (!(cell > 0) || !(radius >= 0)) throw core::UsageError("diskMinimum: cell must be > 0 and radius >= 0 mm");
+    Grid g;
+    g.cell = cell;
+    g.nx = nx;
+    g.ny = ny;
+    return g;
+}
+} // namespace
+
+std::vector<double> diskMinimum(const std::vector<double>& values, int nx, int ny, double cell, double radius)
+{
+    const Grid g = testGrid(values, nx, ny, cell, radius);
+    return minFilter(g, values, disk(radius, cell), 0.0);
+}
+
+std::vector<double> diskMinimumDirect(const std::vector<double>& values, int nx, int ny, double cell, double radius)
+{
+    const Grid g = testGrid(values, nx, ny, cell, radius);
+    return minFilterDirect(g, values, disk(radius, cell), 0.0);
+}
+
+} // namespace detail
 
 FabricationFiles writeFabrication(const Fabrication& fabrication, const std::filesystem::path& dir)
 {

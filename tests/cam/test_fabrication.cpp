@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <numbers>
 
 namespace fresa::cam {
@@ -306,6 +307,55 @@ TEST(Fabrication, BadInput)
         cancelled.requestCancel();
         EXPECT_THROW(runFabrication(boxPlan(), params, cancelled), core::Cancelled);
     }
+}
+
+// The walls' erosion by a disk (detail::diskMinimum, row windows) against trying every
+// node of the disk, and a known answer: one finite node spreads over exactly the lattice
+// points of the disk around it.
+TEST(FabricationDiskMinimum, MatchesEveryOffsetAndTheLatticeDisk)
+{
+    const int nx = 37, ny = 23;
+    const double cell = 0.5;
+    std::vector<double> one(static_cast<std::size_t>(nx) * ny, std::numeric_limits<double>::infinity());
+    const int ci = 11, cj = 9;
+    one[static_cast<std::size_t>(cj) * nx + ci] = 2.5;
+    const double radius = 3.0;  // 6 cells
+    const auto spread = detail::diskMinimum(one, nx, ny, cell, radius);
+    int covered = 0;
+    for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) {
+            const bool in = (i - ci) * (i - ci) + (j - cj) * (j - cj) <= 36;
+            const double v = spread[static_cast<std::size_t>(j) * nx + i];
+            if (in) {
+                EXPECT_EQ(v, 2.5) << i << " " << j;
+                ++covered;
+            } else {
+                EXPECT_EQ(v, std::numeric_limits<double>::infinity()) << i << " " << j;
+            }
+        }
+    EXPECT_EQ(covered, 113);  // lattice points with di^2 + dj^2 <= 36
+    // Pseudo-random values (with +inf holes, as the free columns have) and radii from none to
+    // beyond the grid: the same values bit for bit.
+    std::vector<double> values(one.size());
+    std::uint32_t state = 12345;
+    for (auto& v : values) {
+        state = state * 1664525u + 1013904223u;
+        v = (state >> 8) % 7 == 0 ? std::numeric_limits<double>::infinity() : double(state >> 8) / 16777216.0 * 40 - 20;
+    }
+    for (const double r : {0.0, 0.4, 0.5, 1.3, 3.0, 5.0, 8.0, 25.0}) {
+        SCOPED_TRACE("radius " + std::to_string(r));
+        const auto fast = detail::diskMinimum(values, nx, ny, cell, r);
+        const auto direct = detail::diskMinimumDirect(values, nx, ny, cell, r);
+        ASSERT_EQ(fast.size(), direct.size());
+        std::size_t differ = 0;
+        for (std::size_t k = 0; k < fast.size(); ++k) differ += fast[k] != direct[k];
+        EXPECT_EQ(differ, 0u);
+        if (r == 0.0) {
+            for (std::size_t k = 0; k < fast.size(); ++k) EXPECT_EQ(fast[k], values[k]);
+        }
+    }
+    EXPECT_THROW(detail::diskMinimum(values, nx, ny + 1, cell, 1.0), core::UsageError);
+    EXPECT_THROW(detail::diskMinimum(values, nx, ny, 0.0, 1.0), core::UsageError);
 }
 
 } // namespace

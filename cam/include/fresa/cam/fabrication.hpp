@@ -171,4 +171,16 @@ FabricationFiles writeFabrication(const Fabrication& fabrication, const std::fil
 /// setup's rotation/offset from the stock frame. Deterministic (C locale, shortest form).
 std::string fabricationSetupsJson(const Fabrication& fabrication, const FabricationFiles& files);
 
+namespace detail {
+/// The erosion that builds the embedding's walls, exposed for tests: `values` is a grid of
+/// nx x ny nodes (row-major, node (i, j) at j * nx + i) spaced `cell` mm; the result holds
+/// per node the minimum of the values at the nodes within `radius` mm (distance <= radius +
+/// 1e-9 mm, the node itself included), nodes off the grid and +inf values ignored (+inf
+/// where none is left). Preconditions: values.size() == nx * ny, cell > 0, radius >= 0.
+/// diskMinimum takes the disk row by row with sliding-window minima (O(radius / cell) per
+/// node); diskMinimumDirect tries every node of the disk. Both give the same values.
+std::vector<double> diskMinimum(const std::vector<double>& values, int nx, int ny, double cell, double radius);
+std::vector<double> diskMinimumDirect(const std::vector<double>& values, int nx, int ny, double cell, double radius);
+} // namespace detail
+
 } // namespace fresa::cam
