@@ -42,7 +42,6 @@ const core::ParamTable<RoughingParams>& roughingParamTable()
 namespace {
 
 constexpr double kEps = 1e-6;         // mm: "above the level" tolerance
-constexpr double kChordTolerance = 0.25;  // contour simplification tolerance, in cells
 constexpr double kHelixSagitta = 0.02;    // mm: helix chords (a roughing bore, finished later)
 constexpr double kEdtInf = 1e20;      // squared cell distance meaning "no site"
 constexpr double kAirGap = 0.05;      // mm above the material where a helix or ramp starts
@@ -390,14 +389,9 @@ LevelPlan planLevel(const Context& ctx, double z, core::Progress& progress)
         if (inP[idx]) d[idx] = std::min(dT[idx], dO[idx]);
         maxd = std::max(maxd, d[idx]);
     }
-    // The first contour runs a chord tolerance beyond s0, so that its simplified chords
-    // may cut towards the target side by that much and still keep s0 (simplifyClosed):
-    // a contour hugging s0 would keep every vertex of its curved stretches (moves of a
-    // quarter cell). Fields whose maximum lies in between get their contour at s0.
-    const double first = maxd >= ctx.s0 + kChordTolerance * ctx.c ? ctx.s0 + kChordTolerance * ctx.c : ctx.s0;
-    if (maxd < first) return plan;
-    const int K = int(std::floor((maxd - first) / ctx.step)) + 1;
-    auto level = [&](int k) { return first + k * ctx.step; };
+    if (maxd < ctx.s0) return plan;
+    const int K = int(std::floor((maxd - ctx.s0) / ctx.step)) + 1;
+    auto level = [&](int k) { return ctx.s0 + k * ctx.step; };
 
     // Squares bucketed by the contour levels that cross them.
     const int W = nx + 2;
@@ -410,9 +404,9 @@ LevelPlan planLevel(const Context& ctx, double z, core::Progress& progress)
         for (int I = 0; I <= nx; ++I) {
             const double a = val(I, J), b = val(I + 1, J), cc = val(I + 1, J + 1), e = val(I, J + 1);
             const double lo = std::min(std::min(a, b), std::min(cc, e)), hi = std::max(std::max(a, b), std::max(cc, e));
-            if (hi < first) continue;
+            if (hi < ctx.s0) continue;
             // k with lo < s_k <= hi
-            int k0 = lo < first ? 0 : int(std::floor((lo - first) / ctx.step)) + 1;
+            int k0 = lo < ctx.s0 ? 0 : int(std::floor((lo - ctx.s0) / ctx.step)) + 1;
             while (k0 > 0 && level(k0 - 1) > lo) --k0;
             while (k0 < K && level(k0) <= lo) ++k0;
             for (int k = k0; k < K && level(k) <= hi; ++k) buckets[std::size_t(k)].push_back(J * W + I);
@@ -474,7 +468,7 @@ LevelPlan planLevel(const Context& ctx, double z, core::Progress& progress)
     int basePrev = 0;
     auto makeLoop = [&](ContourLoop&& cl) {
         Loop loop;
-        loop.pts = simplifyClosed(cl.pts, kChordTolerance * ctx.c, ctx, z, dT);
+        loop.pts = simplifyClosed(cl.pts, 0.25 * ctx.c, ctx, z, dT);
         if (loop.pts.size() < 3) loop.pts = std::move(cl.pts);
         int airVotes = 0;
         for (const P2& p : loop.pts) {
@@ -662,7 +656,7 @@ public:
 
 private:
     /// Where the cutter centre goes to clear cell `i`: its centre, or the point nearest to it
-    /// at least the first contour's offset (s0 + the chord tolerance) from the centres of the forbidden cells
+    /// at least s0 (the first contour's offset) from the centres of the forbidden cells
     /// (floor > z, or beyond the grid border), within half a cell of it so that the cell is
     /// still cleared. False when there is none: a strip one cell wide is left for the
     /// deeper levels' walls. A centre nearer the forbidden side than the contours of the
@@ -681,8 +675,7 @@ private:
                 if (outside || ctx_.floor[std::size_t(j) * ctx_.nx + std::size_t(ii)] > z_)
                     sites.push_back({ctx_.x0 + double(ii) * ctx_.c, ctx_.y0 + double(j) * ctx_.c});
             }
-        const double sClean = ctx_.s0 + kChordTolerance * ctx_.c;
-        const double sMin = sClean - 1e-9;
+        const double sMin = ctx_.s0 - 1e-9;
         auto clearance = [&](P2 p) {
             double m = 1e300;
             for (const P2& t : sites) m = std::min(m, norm(p - t));
@@ -694,7 +687,7 @@ private:
         }
         P2 away;
         for (const P2& t : sites)
-            if (norm(u - t) < sClean) away = away + (1.0 / norm(u - t)) * (u - t);
+            if (norm(u - t) < ctx_.s0) away = away + (1.0 / norm(u - t)) * (u - t);
         const double len = norm(away);
         if (len < 1e-9) return false;
         away = (1.0 / len) * away;

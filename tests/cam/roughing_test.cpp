@@ -220,43 +220,6 @@ TEST(Roughing, IslandInAnOpenSlabIsCircledClockwise)
     EXPECT_EQ(islandCut, 0);
 }
 
-TEST(Roughing, ContoursRoundACurvedIslandAreChordsNotCellSteps)
-{
-    // A round island (the cutter centre must stay out of a disc of radius 4 mm): the
-    // contour hugging it runs a chord tolerance beyond s0, so its simplified chords may
-    // cut towards the island by that much. Hugging s0 itself, every chord of the curve
-    // would dip below it and the contour would keep its marching-squares vertices, a
-    // quarter of a cell to a cell apart: moves of 0.1 to 0.3 mm that the machine and the
-    // simulation both pay for.
-    const RoughingInput in = slab([](double x, double y) { return std::hypot(x - 14, y - 12) <= 4.0 ? 5.0 : 0.0; });
-    const RoughingParams par;
-    fresa::core::NullProgress progress;
-    const RoughingResult res = runRoughing(in, par, progress);
-    const Replay r = replay(in, res, par.rampAngleDeg);
-    expectSafe(r);
-    double length = 0, nearest = 1e9;
-    int moves = 0;
-    const auto& mv = res.path.moves;
-    for (std::size_t m = 1; m < mv.size(); ++m) {
-        if (mv[m].kind != MoveKind::Cut) continue;
-        const auto a = mv[m - 1].to, b = mv[m].to;
-        if (std::abs(a.z() - 1.0) > 1e-9 || std::abs(b.z() - 1.0) > 1e-9) continue;
-        const double ra = std::hypot(a.x() - 14, a.y() - 12), rb = std::hypot(b.x() - 14, b.y() - 12);
-        if (std::max(ra, rb) > 4.75) continue;  // the contour next to the island
-        length += (b - a).norm();
-        ++moves;
-        for (int k = 0; k <= 20; ++k) {
-            const auto p = a + (b - a) * (k / 20.0);
-            nearest = std::min(nearest, std::hypot(p.x() - 14, p.y() - 12));
-        }
-    }
-    ASSERT_GT(moves, 0);
-    EXPECT_GT(length, 2 * std::numbers::pi * 4.0);
-    EXPECT_GT(length / moves, 0.6) << moves << " moves, " << length << " mm";
-    // No nearer the island than s0 (1.25 cells) from its outermost forbidden cell centres.
-    EXPECT_GT(nearest, 4.0 - 0.25 + 1.25 * 0.25 - 0.01);
-}
-
 TEST(Roughing, ClosedPocketGetsAHelixEntryAndCounterClockwiseWalls)
 {
     // 20 x 20 mm of stock, top 5; the cutter centre may only go down inside a 10 x 10 mm square.

@@ -5,7 +5,7 @@
 (Tool: T3 Ball 1 mm 2-flute [finishing], D1 mm)
 (Stock: block 36 x 36 mm, pvc or MDF)
 (Zero: X = Y = 0 at the mold block's centre, Z = 0 on its top face)
-(Estimated time: 0 h 04 min 06 s = 246 s)
+(Estimated time: 0 h 04 min 07 s = 247 s)
 (Clamp a block of pvc [or MDF] at least 36 x 36 x 15 mm flat on the table.)
 (Zero X and Y at the block's centre and Z on its top face; keep the block clamped after this program: the next program uses the same X Y zero.)
 (The pocket holds the part 7 mm deep with 0.4 mm clearance.)
@@ -174,33 +174,29 @@ G1 X-0.714 Y-1.097
 G1 X-0.411 Y-0.798
 G1 X-0.217 Y-0.42
 G1 X-0.15 Y0
-G1 X-1.5 Y-0.225
+G1 X-1.5 Y-0.412
 G1 X1.5
-G1 X1.725 Y0
-G1 X1.5 Y0.225
+G1 X1.912 Y0
+G1 X1.5 Y0.412
 G1 X-1.5
-G1 X-1.725 Y0
-G1 X-1.5 Y-0.225
-G1 Y-1.425
-G1 X2.25
-G1 X2.925 Y-0.75
-G1 Y0.75
-G1 X2.25 Y1.425
-G1 X-2.25
-G1 X-2.925 Y0.75
-G1 Y-0.75
-G1 X-2.25 Y-1.425
-G1 X-1.5
-G1 Y-2.625
+G1 X-1.912 Y0
+G1 X-1.5 Y-0.412
+G1 X-1.521 Y-1.529
+G1 X3 Y-1.612
+G1 X3.113 Y1.5
+G1 X-3 Y1.612
+G1 X-3.113 Y-1.5
+G1 X-1.521 Y-1.529
+G1 Y-2.813
 G1 X3.75
-G1 X4.125 Y-2.25
+G1 X4.313 Y-2.25
 G1 Y2.25
-G1 X3.75 Y2.625
+G1 X3.75 Y2.813
 G1 X-3.75
-G1 X-4.125 Y2.25
+G1 X-4.313 Y2.25
 G1 Y-2.25
-G1 X-3.75 Y-2.625
-G1 X-1.5
+G1 X-3.75 Y-2.813
+G1 X-1.521
 G1 Z5
 G0 X-0.15 Y0
 G0 Z1
@@ -359,23 +355,21 @@ G1 X-0.714 Y-1.097
 G1 X-0.411 Y-0.798
 G1 X-0.217 Y-0.42
 G1 X-0.15 Y0
-G1 X-1.5 Y-0.675
-G1 X1.5
-G1 X2.175 Y0
-G1 X1.5 Y0.675
-G1 X-1.5
-G1 X-2.175 Y0
-G1 X-1.5 Y-0.675
-G1 Y-1.875
-G1 X3
-G1 X3.375 Y-1.5
-G1 Y1.5
-G1 X3 Y1.875
+G1 X-2.25 Y0.862
+G1 X-2.363 Y-0.75
+G1 X2.25 Y-0.862
+G1 X2.363 Y0.75
+G1 X-2.25 Y0.862
+G1 Y2.063
 G1 X-3
-G1 X-3.375 Y1.5
+G1 X-3.563 Y1.5
 G1 Y-1.5
-G1 X-3 Y-1.875
-G1 X-1.5
+G1 X-3 Y-2.063
+G1 X3
+G1 X3.563 Y-1.5
+G1 Y1.5
+G1 X3 Y2.063
+G1 X-2.25
 G1 Z5
 G0 X-0.15 Y0
 G0 Z1
@@ -439,23 +433,21 @@ G1 X-0.752 Y-1.124
 G1 X-0.43 Y-0.823
 G1 X-0.222 Y-0.435
 G1 X-0.15 Y0
-G1 X-1.5 Y-0.675
-G1 X1.5
-G1 X2.175 Y0
-G1 X1.5 Y0.675
-G1 X-1.5
-G1 X-2.175 Y0
-G1 X-1.5 Y-0.675
-G1 Y-1.875
-G1 X3
-G1 X3.375 Y-1.5
-G1 Y1.5
-G1 X3 Y1.875
+G1 X-2.25 Y0.862
+G1 X-2.363 Y-0.75
+G1 X2.25 Y-0.862
+G1 X2.363 Y0.75
+G1 X-2.25 Y0.862
+G1 Y2.063
 G1 X-3
-G1 X-3.375 Y1.5
+G1 X-3.563 Y1.5
 G1 Y-1.5
-G1 X-3 Y-1.875
-G1 X-1.5
+G1 X-3 Y-2.063
+G1 X3
+G1 X3.563 Y-1.5
+G1 Y1.5
+G1 X3 Y2.063
+G1 X-2.25
 G1 Z5
 (finishing the pocket [raster 1 deg, stepover 0.917 mm]: Ball 1 mm 2-flute [finishing], 20000 rpm, feed 400 mm/min)
 M5
