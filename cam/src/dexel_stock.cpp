@@ -561,25 +561,14 @@ struct RayCylinder {
             // The radial condition does not depend on t, the axial one not on s.
             const double sStar = gg > 0 ? std::clamp(E.dot(G) / gg, 0.0, 1.0) : 0.0;
             if ((E - sStar * G).squaredNorm() > r2) return span;
-            double t0 = unitUa ? -ea * ua : -ea / ua, t1 = unitUa ? (c.height - ea) * ua : (c.height - ea) / ua;
-            if (t0 > t1) std::swap(t0, t1);
-            t0 = std::max(t0, tLo);
-            t1 = std::min(t1, tHi);
-            if (t0 <= t1) span.add(t0, t1);
+            double t0, t1;
+            if (axialSlab(o, tLo, tHi, t0, t1)) span.add(t0, t1);
             return span;
         }
         if (kind == Kind::AcrossMotion) {
             // The axial condition 0 <= e.a + t u_a <= height does not depend on s.
-            double t0 = tLo, t1 = tHi;
-            if (std::abs(ua) > 1e-15) {
-                double a0 = -ea / ua, a1 = (c.height - ea) / ua;
-                if (a0 > a1) std::swap(a0, a1);
-                t0 = std::max(t0, a0);
-                t1 = std::min(t1, a1);
-            } else if (ea < 0 || ea > c.height) {
-                return span;
-            }
-            if (t0 > t1) return span;
+            double t0, t1;
+            if (!axialSlab(o, tLo, tHi, t0, t1)) return span;
             const Span rad = lineCapsule(E);
             t0 = std::max(t0, rad.lo);
             t1 = std::min(t1, rad.hi);
